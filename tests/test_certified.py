@@ -237,6 +237,35 @@ def test_compiled_enclosures_equal_the_numpy_ones(monkeypatch):
     assert np.array_equal(results["numpy"].cells, results["numba"].cells)
 
 
+@pytest.mark.parametrize("options", [Options(), Options(ratio_on="direction"),
+                                     Options(ratio_on="direction", mu_min_deg=2.0, mu_angles=("B", "J", "G", "A")),
+                                     Options(ratio_on="torque", mu_min_deg=5.0, mu_angles=("A", "G"))],
+                         ids=["torque", "direction", "direction-mu-all", "torque-mu-AG"])
+def test_compiled_cell_status_is_the_numpy_decision_on_the_compiled_forms(monkeypatch, options):
+    """The bisection's compiled status (no forms written out) decides as constraint_status does, bit for bit."""
+    pytest.importorskip("numba")
+    from uhex.certify.check import cell_judge
+    from uhex.certify.constraints import constraint_status
+    from uhex.certify import numba_enclosure
+
+    rng = np.random.default_rng(12)
+    designs = np.vstack([_sampled_feasible(30, 5), published_designs(), design_vector(ARTEFACT_1154)])
+    Lp = rng.uniform(38, 52, len(designs))
+    owner = rng.integers(0, len(designs), 6000)
+    a, c = rng.uniform(0, 79, len(owner)), rng.uniform(0, 89, len(owner))
+    w = np.where(rng.random(len(owner)) < 0.5, rng.uniform(0, 1, len(owner)), rng.uniform(0, 10, len(owner)))
+    w[:200] = 0.0  # points (the centres of the failing cells)
+    cells = np.stack([a, np.minimum(a + w, 80), c, np.minimum(c + w, 90)], axis=1)
+    ref = constraint_status(numba_enclosure.enclose(designs[owner], cells, MODEL, Lp[owner]), MODEL, options)
+    monkeypatch.setenv("UHEX_BACKEND", "numba")
+    got = cell_judge(designs, Lp, MODEL, options)(owner, cells)
+    assert list(got) == list(ref)
+    for k in ref:
+        for j in range(3):
+            assert np.array_equal(got[k][j], ref[k][j]), (k, j)
+    assert any(ref[k][1].any() for k in ref) and any((~ref[k][0] & ~ref[k][1]).any() for k in ref)
+
+
 def test_the_path_is_inside_the_rectangle_so_grid_certified_designs_are_path_certified():
     designs = np.vstack([_sampled_feasible(40, 8), published_designs()])
     grid = certify(designs, MODEL)

@@ -16,6 +16,7 @@ sampled-infeasible ones.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,7 @@ from ..model.sweep import sweep_poses
 from .cells import INITIAL_CELL_DEG, cell_area_fraction, cell_size, centres, domain_cells, split
 from .constraints import ORDER, Options, constraint_status
 from .enclosure import enclose
+from .taylor import up
 
 #: Default finest cell (degrees): a cell still undecided at this size counts as failing.
 MIN_CELL_DEG = 0.01
@@ -86,17 +88,43 @@ def encloser():
     return enclose
 
 
-def enclose_status(designs, cells, model, options: Options, Lp=None):
-    """Constraint status over cells, in batches: dict name → (holds, fails, deficit).
+def cell_judge(designs, Lp, model, options: Options, rows=None):
+    """The constraint status over cells of the backend in force, for the designs (N, 9).
 
-    ``Lp``: each row's proximal phalanx length (rows of (design, finger) pairs), default the model's.
+    Returns ``status(owner, cells)`` → dict name → (holds, fails, deficit), arrays over the
+    cells, cell i belonging to design ``owner[i]`` (:func:`.constraints.constraint_status`).
+    ``Lp``: each design's proximal phalanx length (N,).  ``rows``: the designs that will be
+    asked about (default all; the compiled path prepares their constants once).
     """
-    parts = []
-    enclose_fn = encloser()
-    for s in range(0, len(cells), BATCH):
-        enc = enclose_fn(designs[s:s + BATCH], cells[s:s + BATCH], model, None if Lp is None else Lp[s:s + BATCH])
-        parts.append(constraint_status(enc, model, options))
-    return {k: tuple(np.concatenate([p[k][j] for p in parts]) for j in range(3)) for k in parts[0]}
+    if resolve_backend() == "numba":
+        from .numba_enclosure import STATUS, cell_status, design_constants
+
+        names = [k for k in STATUS if not k.startswith("transmission_")]
+        threshold = 0.0
+        if options.mu_min_deg > 0:
+            names += [f"transmission_{x}" for x in options.mu_angles]
+            threshold = float(up(math.sin(math.radians(options.mu_min_deg)) ** 2))
+        columns = [STATUS.index(k) for k in names]
+        actuator = "transmission_A" in names
+        rows = np.arange(len(designs)) if rows is None else rows
+        consts = np.zeros((len(designs),) + design_constants(designs[:0], model).shape[1:])
+        consts[rows] = design_constants(designs[rows], model)
+        designs, Lp = np.ascontiguousarray(designs, dtype=float), np.ascontiguousarray(Lp, dtype=float)
+
+        def compiled(owner, cells):
+            holds, fails, deficit = cell_status(designs, consts, Lp, owner, cells, model,
+                                                options.ratio_on == "torque", threshold, actuator)
+            return {k: (holds[:, j], fails[:, j], deficit[:, j]) for k, j in zip(names, columns)}
+        return compiled
+
+    def reference(owner, cells):
+        parts = []
+        for s in range(0, len(cells), BATCH):
+            rows_now = owner[s:s + BATCH]
+            parts.append(constraint_status(enclose(designs[rows_now], cells[s:s + BATCH], model, Lp[rows_now]),
+                                           model, options))
+        return {k: tuple(np.concatenate([p[k][j] for p in parts]) for j in range(3)) for k in parts[0]}
+    return reference
 
 
 def certify(designs, model: ModelConstants | None = None, options: Options = Options(), *,
@@ -134,7 +162,8 @@ def certify(designs, model: ModelConstants | None = None, options: Options = Opt
     if options.mu_min_deg > 0 and len(todo):
         todo = _sampled_transmission(designs, todo, model, options, res, lengths)
     Lp = np.full(n, float(model.Lp)) if lengths is None else lengths[0]
-    _bisect(designs, todo, model, res, options, min_cell_deg, initial_cell_deg, max_cells, Lp)
+    status = cell_judge(designs, Lp, model, options, rows=todo)
+    _bisect(todo, model, res, status, min_cell_deg, initial_cell_deg, max_cells)
     return res
 
 
@@ -171,13 +200,13 @@ def _take(owner, cells, per_round):
     return now
 
 
-def _bisect(designs, todo, model, res, options, min_cell_deg, initial_cell_deg, max_cells, Lp,
+def _bisect(todo, model, res, status_of, min_cell_deg, initial_cell_deg, max_cells,
             per_round=PER_ROUND):
     """The adaptive bisection over cells for the designs ``todo``; fills ``res`` in place.
 
     Each round encloses, per design, its smallest pending cells (at least ``per_round``, at
     least half of them; deepest first, so an undecided curve reaches the finest size, and the
-    design's failure, in few rounds).  ``Lp``: each row's proximal phalanx length.
+    design's failure, in few rounds).  ``status_of``: :func:`cell_judge` of the designs.
     Which cells are enclosed in which round does not change whether a design is certified.
     """
     start = domain_cells(model, initial_cell_deg)
@@ -187,7 +216,7 @@ def _bisect(designs, todo, model, res, options, min_cell_deg, initial_cell_deg, 
         now = _take(owner, cells, per_round)
         wait_owner, wait_cells = owner[~now], cells[~now]
         owner, cells = owner[now], cells[now]
-        status = enclose_status(designs[owner], cells, model, options, Lp[owner])
+        status = status_of(owner, cells)
         np.add.at(res.cells, owner, 1)
         holds = np.all([status[k][0] for k in status], axis=0)
         fails = np.any([status[k][1] for k in status], axis=0)
@@ -196,7 +225,7 @@ def _bisect(designs, todo, model, res, options, min_cell_deg, initial_cell_deg, 
         bad = fails | (~holds & (small | (res.cells[owner] > max_cells)))
         failed = np.unique(owner[bad])
         if len(failed):
-            _record_failures(designs, model, res, failed, owner, cells, status, fails, bad, deficit, options, Lp)
+            _record_failures(model, res, failed, owner, cells, status, fails, bad, deficit, status_of)
         undecided = ~np.isin(owner, failed) & ~holds
         kids, k = split(cells[undecided], model.sweep_mode)
         keep = ~np.isin(wait_owner, failed)
@@ -207,7 +236,7 @@ def _bisect(designs, todo, model, res, options, min_cell_deg, initial_cell_deg, 
     res.violation[done] = 0.0
 
 
-def _record_failures(designs, model, res, failed, owner, cells, status, fails, bad, deficit, options, Lp):
+def _record_failures(model, res, failed, owner, cells, status, fails, bad, deficit, status_of):
     """For each design that failed this round: its violation, failing constraint, cell and pose."""
     weight = cell_area_fraction(cells, model) * deficit
     measure = np.zeros(len(res.violation))
@@ -227,7 +256,7 @@ def _record_failures(designs, model, res, failed, owner, cells, status, fails, b
     unproven = [i for i in failed if not res.proven[i]]
     if unproven:
         rows = np.array([np.flatnonzero((owner == i) & bad)[0] for i in unproven])
-        point = enclose_status(designs[owner[rows]], centres(cells[rows]), model, options, Lp[owner[rows]])
+        point = status_of(owner[rows], centres(cells[rows]))
         for j, i in enumerate(unproven):
             names = [k for k in point if point[k][1][j]]
             if names:

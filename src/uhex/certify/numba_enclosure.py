@@ -238,29 +238,80 @@ def _store(out, i, q, a):
             out[i, q, k, c] = a[k][c]
 
 
+# --- the construction over one cell ---------------------------------------------------------
+#: The design's pose-independent duals, computed once per design (:func:`_constants`); a
+#: constant dual has zero partials and a value form (c0, 0, 0, 0, 0, 0, e), kept as (c0, e).
+CONSTANTS = ("BK2", "rho2", "inv_rho2", "a11", "a12", "GH2", "FG2", "inv_BK2", "inv_GF2", "r", "AH2")
+
+
 @njit(**OPTS)
-def _cell(x, cell, mv, Lp, dseed, out, i):
-    """The forms of every quantity over one cell (see :func:`.enclosure.enclose`) into out[i]."""
-    BC, CD, DE, EF, FG, GH, BK, CI, EJ = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8]
-    Kx, Ky, Ox, Oy, Hx, Hy, AH = mv[0], mv[1], mv[2], mv[3], mv[4], mv[5], mv[6]
-    s1, s2, s3, s4 = mv[7], mv[8], mv[9], mv[10]
+def _pair(a):
+    return (a[0][0], a[0][6])
+
+
+@njit(**OPTS)
+def _unpair(c):
+    return ((c[0], 0.0, 0.0, 0.0, 0.0, 0.0, c[1]), Z, Z)
+
+
+@njit(**OPTS)
+def _constants(x, AH, s4):
+    """The duals of :data:`CONSTANTS` for design x (the same operations as over a cell)."""
+    DE, EF, FG, GH, BK, EJ = const(x[2]), const(x[3]), const(x[4]), const(x[5]), const(x[6]), const(x[8])
+    BK2 = mul(BK, BK)
+    rho2 = add(mul(DE, DE), mul(EJ, EJ))
+    inv_rho2 = recip(rho2)
+    a11 = mul(sub(mul(DE, DE), mul(EF, EJ)), inv_rho2)
+    a12 = mul(mul(DE, add(EJ, EF)), inv_rho2)
+    GH2, FG2 = mul(GH, GH), mul(FG, FG)
+    cAH = const(AH)
+    return (_pair(BK2), _pair(rho2), _pair(inv_rho2), _pair(a11), _pair(a12), _pair(GH2), _pair(FG2),
+            _pair(recip(BK2)), _pair(recip(mul(GH2, FG2))), _pair(mul(const(s4 * AH), recip(GH))),
+            _pair(mul(cAH, cAH)))
+
+
+@njit(parallel=True, **OPTS)
+def _constants_of(designs, mv, out):
+    for i in prange(designs.shape[0]):
+        cs = _constants(designs[i], mv[6], mv[10])
+        for j in range(len(CONSTANTS)):
+            out[i, j, 0], out[i, j, 1] = cs[j][0], cs[j][1]
+
+
+def design_constants(designs: np.ndarray, model: ModelConstants) -> np.ndarray:
+    """(n, len(CONSTANTS), 2): each design's pose-independent duals, for :func:`cell_status`."""
+    designs = np.ascontiguousarray(designs, dtype=float)
+    out = np.empty((len(designs), len(CONSTANTS), 2))
+    _constants_of(designs, model_vector(model), out)
+    return out
+
+
+@njit(**OPTS)
+def _construct(x, k, cell, mv, Lp, dseed):
+    """Steps 3–5 of the construction over one cell (see :func:`.enclosure.enclose`).
+
+    ``k``: the design's constants (:func:`_constants`, as (c0, e) rows).  Returns the duals
+    d1, d2, d3, c1, c2, gx, gy (g = G − H).
+    """
+    BC, CD, CI = x[0], x[1], x[7]
+    Kx, Ky, Hx, Hy = mv[0], mv[1], mv[4], mv[5]
+    s1, s2, s3 = mv[7], mv[8], mv[9]
     d2r = math.pi / 180.0
     m_c, m_r = (0.5 * (cell[0] + cell[1])) * d2r, (0.5 * (cell[1] - cell[0])) * d2r
     p_c, p_r = (0.5 * (cell[2] + cell[3])) * d2r, (0.5 * (cell[3] - cell[2])) * d2r
     cos1, sin1 = cos_sin(angle(-m_c, -m_r, 0.0, dseed[0]))
     cos2, sin2 = cos_sin(angle(-(m_c + p_c), -m_r, -p_r, dseed[1]))
     cosP, sinP = cos_sin(angle(p_c, 0.0, p_r, dseed[2]))
-    cBC, cCD, cDE, cEF = const(BC), const(CD), const(DE), const(EF)
-    cFG, cGH, cBK, cCI, cEJ = const(FG), const(GH), const(BK), const(CI), const(EJ)
+    cBC, cCD, cCI = const(BC), const(CD), const(CI)
+    BK2, rho2, inv_rho2, a11, a12 = _unpair(k[0]), _unpair(k[1]), _unpair(k[2]), _unpair(k[3]), _unpair(k[4])
+    GH2, FG2 = _unpair(k[5]), _unpair(k[6])
 
     kn = add(scale(sin1, -Kx), scale(cos1, Ky))
     ke = add(scale(cos1, Kx), scale(sin1, Ky))
-    BK2 = mul(cBK, cBK)
     t = sub(cCI, kn)
     d1 = sub(BK2, mul(t, t))
     c1 = add(add(ke, scale(sqrt(d1), s1)), cBC)
     m = sub(sub(const(Lp), c1), cCD)
-    rho2 = add(mul(cDE, cDE), mul(cEJ, cEJ))
     t = sub(mul(m, sinP), mul(cCI, cosP))
     d2 = sub(rho2, mul(t, t))
     c2 = add(neg(add(mul(m, cosP), mul(cCI, sinP))), scale(sqrt(d2), s2))
@@ -269,60 +320,186 @@ def _cell(x, cell, mv, Lp, dseed, out, i):
     Dy = add(mul(t, sin1), mul(cCI, cos1))
     vx = sub(add(scale(cos1, Lp), mul(c2, cos2)), Dx)
     vy = sub(add(scale(sin1, Lp), mul(c2, sin2)), Dy)
-    inv_rho2 = recip(rho2)
-    a11 = mul(sub(mul(cDE, cDE), mul(cEF, cEJ)), inv_rho2)
-    a12 = mul(mul(cDE, add(cEJ, cEF)), inv_rho2)
     dx = sub(sub(add(Dx, mul(a11, vx)), mul(a12, vy)), const(Hx))
     dy = sub(add(add(Dy, mul(a12, vx)), mul(a11, vy)), const(Hy))
     dist2 = add(mul(dx, dx), mul(dy, dy))
-    GH2 = mul(cGH, cGH)
-    kk = scale(sub(add(dist2, GH2), mul(cFG, cFG)), 0.5)
+    kk = scale(sub(add(dist2, GH2), FG2), 0.5)
     d3 = sub(mul(GH2, dist2), mul(kk, kk))
     root3 = scale(sqrt(d3), s3)
     inv_dist2 = recip(dist2)
     gx = mul(sub(mul(kk, dx), mul(root3, dy)), inv_dist2)
     gy = mul(add(mul(kk, dy), mul(root3, dx)), inv_dist2)
-    r = mul(const(s4 * AH), recip(cGH))
+    return d1, d2, d3, c1, c2, gx, gy
+
+
+@njit(**OPTS)
+def _actuator(k, gx, gy, mv):
+    """Step 6: the actuator's vector O→A and the bell-crank arm H→A (duals)."""
+    r = _unpair(k[9])
     ahx, ahy = mul(r, gy), neg(mul(r, gx))
-    oax = add(ahx, const(Hx - Ox))
-    oay = add(ahy, const(Hy - Oy))
+    return add(ahx, const(mv[4] - mv[2])), add(ahy, const(mv[5] - mv[3])), ahx, ahy
+
+
+@njit(**OPTS)
+def _psi(gx, gy):
+    """ψ' · GH² = g_x·g_y' − g_y·g_x' along each seed (component 0 unused)."""
+    mgy = fneg(gy[0])
+    return (Z, fadd(fmul(gx[0], gy[1]), fmul(mgy, gx[1])), fadd(fmul(gx[0], gy[2]), fmul(mgy, gx[2])))
+
+
+@njit(**OPTS)
+def _cell(x, k, cell, mv, Lp, dseed, out, i):
+    """The forms of every quantity over one cell (see :func:`.enclosure.enclose`) into out[i]."""
+    d1, d2, d3, c1, c2, gx, gy = _construct(x, k, cell, mv, Lp, dseed)
+    oax, oay, ahx, ahy = _actuator(k, gx, gy, mv)
     l2 = add(mul(oax, oax), mul(oay, oay))
-    cAH = const(AH)
     cross = sub(mul(oax, ahy), mul(oay, ahx))
-    _store(out, i, 0, mul(d1, recip(BK2)))
-    _store(out, i, 1, mul(d2, recip(rho2)))
-    _store(out, i, 2, mul(d3, recip(mul(GH2, mul(cFG, cFG)))))
-    _store(out, i, 3, mul(mul(cross, cross), recip(mul(l2, mul(cAH, cAH)))))
+    _store(out, i, 0, mul(d1, _unpair(k[7])))
+    _store(out, i, 1, mul(d2, _unpair(k[2])))
+    _store(out, i, 2, mul(d3, _unpair(k[8])))
+    _store(out, i, 3, mul(mul(cross, cross), recip(mul(l2, _unpair(k[10])))))
     _store(out, i, 4, c1)
     _store(out, i, 5, c2)
     _store(out, i, 6, sqrt(l2))
-    # ψ' · GH² = g_x·g_y' − g_y·g_x' along each seed (component 0 unused).
-    mgy = fneg(gy[0])
-    psi = (Z, fadd(fmul(gx[0], gy[1]), fmul(mgy, gx[1])), fadd(fmul(gx[0], gy[2]), fmul(mgy, gx[2])))
-    _store(out, i, 7, psi)
+    _store(out, i, 7, _psi(gx, gy))
 
 
 @njit(parallel=True, **OPTS)
-def _cells(designs, cells, mv, lps, dseed, out):
+def _cells(designs, consts, cells, mv, lps, dseed, out):
     for i in prange(cells.shape[0]):
-        _cell(designs[i], cells[i], mv, lps[i], dseed, out, i)
+        _cell(designs[i], consts[i], cells[i], mv, lps[i], dseed, out, i)
 
 
 def model_vector(model: ModelConstants) -> np.ndarray:
     return np.array([*model.K, *model.O, *model.H, model.AH, *(float(s) for s in model.sigma)])
 
 
-def enclose(designs: np.ndarray, cells: np.ndarray, model: ModelConstants, Lp=None) -> dict:
-    """The same enclosures as :func:`uhex.certify.enclosure.enclose` (``Lp`` per row as there), compiled."""
+def _seed_partials(model: ModelConstants) -> np.ndarray:
+    """∂φ1, ∂φ2, ∂q_PIP along each seed, split as (u_MCP part, u_PIP part): the angles' partials."""
     u = seed_directions(*model.torque_ratio)
     zero = np.zeros(len(u))
-    # ∂φ1, ∂φ2, ∂q_PIP along each seed, split as (u_MCP part, u_PIP part): the angles' partials.
-    dseed = np.stack([np.stack([-u[:, 0], zero], axis=1), -u, np.stack([zero, u[:, 1]], axis=1)])
-    n, K = len(cells), len(u) + 1
-    out = np.zeros((n, len(QUANTITIES), K, N_COEF + 1))
-    _cells(np.ascontiguousarray(designs, dtype=float), np.ascontiguousarray(cells, dtype=float),
-           model_vector(model), row_lengths(Lp, model, n), dseed, out)
+    return np.stack([np.stack([-u[:, 0], zero], axis=1), -u, np.stack([zero, u[:, 1]], axis=1)])
+
+
+def enclose(designs: np.ndarray, cells: np.ndarray, model: ModelConstants, Lp=None) -> dict:
+    """The same enclosures as :func:`uhex.certify.enclosure.enclose` (``Lp`` per row as there), compiled."""
+    n = len(cells)
+    out = np.zeros((n, len(QUANTITIES), 3, N_COEF + 1))
+    designs = np.ascontiguousarray(designs, dtype=float)
+    _cells(designs, design_constants(designs, model), np.ascontiguousarray(cells, dtype=float),
+           model_vector(model), row_lengths(Lp, model, n), _seed_partials(model), out)
     enc = {q: TaylorDual(out[:, j, :, :N_COEF], out[:, j, :, N_COEF]) for j, q in enumerate(QUANTITIES)}
     psi = enc.pop("psi")
     enc["psi"] = (psi.c[:, 1:], psi.e[:, 1:])
     return enc
+
+
+# --- constraint status over one cell (what the bisection needs, nothing more) ---------------
+#: Columns of :func:`cell_status`: the constraints of :func:`.constraints.constraint_status`.
+STATUS = ("closure_B", "closure_J", "closure_G", "c1_min", "c1_max", "c2_min", "c2_max", "torque_ratio",
+          "transmission_B", "transmission_J", "transmission_G", "transmission_A")
+MAX_FLOAT = np.finfo(float).max
+
+
+@njit(**OPTS)
+def _down(x):
+    return x - (abs(x) * W + TINY)
+
+
+@njit(**OPTS)
+def _up(x):
+    return x + (abs(x) * W + TINY)
+
+
+@njit(**OPTS)
+def _finite(x):
+    """As numpy's ``nan_to_num``: NaN → 0, ±∞ → ± the largest float."""
+    if x != x:
+        return 0.0
+    return min(max(x, -MAX_FLOAT), MAX_FLOAT)
+
+
+@njit(**OPTS)
+def _positive_part(x):
+    return x if x > 0.0 else (0.0 if x == x else np.nan)
+
+
+@njit(**OPTS)
+def _judge(lo, hi, strict, holds, fails, deficit, i, j):
+    """As :func:`.constraints._status` for h ∈ [lo, hi] on cell i, column j."""
+    if strict:
+        holds[i, j], fails[i, j] = lo > 0.0, hi <= 0.0
+    else:
+        holds[i, j], fails[i, j] = lo >= 0.0, hi < 0.0
+    deficit[i, j] = _finite(_positive_part(-lo))
+
+
+@njit(**OPTS)
+def _judge_ratio(a, b, holds, fails, deficit, i, j):
+    """As :func:`.constraints.ratio_status` for the forms a (g_lo) and b (g_hi) on cell i."""
+    a_lo, a_hi, b_lo, b_hi = frange_lo(a), frange_hi(a), frange_lo(b), frange_hi(b)
+    holds[i, j] = (((a_lo >= 0) and (b_lo >= 0) and ((a_lo > 0) or (b_lo > 0)))
+                   or ((a_hi <= 0) and (b_hi <= 0) and ((a_hi < 0) or (b_hi < 0))))
+    fails[i, j] = ((a_hi < 0) and (b_lo > 0)) or ((a_lo > 0) and (b_hi < 0))
+    below = _positive_part(-a_lo) + _positive_part(-b_lo)
+    above = _positive_part(a_hi) + _positive_part(b_hi)
+    deficit[i, j] = _finite(np.nan if (below != below or above != above) else min(below, above))
+
+
+@njit(**OPTS)
+def _judge_cell(x, k, cell, mv, Lp, dseed, limits, threshold, torque, actuator, holds, fails, deficit, i):
+    d1, d2, d3, c1, c2, gx, gy = _construct(x, k, cell, mv, Lp, dseed)
+    s = (fmul(d1[0], _unpair(k[7])[0]), fmul(d2[0], _unpair(k[2])[0]), fmul(d3[0], _unpair(k[8])[0]))
+    for j in range(3):
+        _judge(frange_lo(s[j]), frange_hi(s[j]), True, holds, fails, deficit, i, j)
+        _judge(_down(frange_lo(s[j]) - threshold), _up(frange_hi(s[j]) - threshold), False,
+               holds, fails, deficit, i, 8 + j)
+    for j in range(2):
+        c = c1 if j == 0 else c2
+        lo, hi = frange_lo(c[0]), frange_hi(c[0])
+        low, high = limits[2 * j], limits[2 * j + 1]
+        _judge(_down(lo - low), _up(hi - low), False, holds, fails, deficit, i, 3 + 2 * j)
+        _judge(_down(high - hi), _up(high - lo), False, holds, fails, deficit, i, 4 + 2 * j)
+    if torque or actuator:
+        oax, oay, ahx, ahy = _actuator(k, gx, gy, mv)
+        l2 = add(mul(oax, oax), mul(oay, oay))
+        if torque:
+            l_OA = sqrt(l2)
+            _judge_ratio(l_OA[1], l_OA[2], holds, fails, deficit, i, 7)
+        if actuator:
+            cross = fadd(fmul(oax[0], ahy[0]), fneg(fmul(oay[0], ahx[0])))
+            sA = fmul(fmul(cross, cross), fapply(fmul(l2[0], _unpair(k[10])[0]), RECIP[0], RECIP[1]))
+            _judge(_down(frange_lo(sA) - threshold), _up(frange_hi(sA) - threshold), False,
+                   holds, fails, deficit, i, 11)
+    if not torque:
+        psi = _psi(gx, gy)
+        _judge_ratio(psi[1], psi[2], holds, fails, deficit, i, 7)
+
+
+@njit(parallel=True, **OPTS)
+def _judge_cells(designs, consts, owner, cells, mv, lps, dseed, limits, threshold, torque, actuator,
+                 holds, fails, deficit):
+    for i in prange(cells.shape[0]):
+        d = owner[i]
+        _judge_cell(designs[d], consts[d], cells[i], mv, lps[d], dseed, limits, threshold, torque, actuator,
+                    holds, fails, deficit, i)
+
+
+def cell_status(designs, consts, Lp, owner, cells, model: ModelConstants, torque: bool, threshold: float,
+                actuator: bool):
+    """(holds, fails, deficit), each (n, len(STATUS)), of every constraint on cell i for design owner[i].
+
+    The decisions of :func:`.constraints.constraint_status` on :func:`enclose`'s forms, bit
+    for bit, without writing the forms out: only the value forms of the closures and windows
+    and the two forms that decide the ratio (``torque``: the partials of l_OA; else ψ's).
+    ``consts``: :func:`design_constants` of ``designs``; ``Lp`` per design; ``threshold`` the
+    transmission constraint's sin²μ_min (rounded up); ``actuator``: also judge μ_A.
+    """
+    n = len(cells)
+    holds, fails = np.zeros((n, len(STATUS)), bool), np.zeros((n, len(STATUS)), bool)
+    deficit = np.zeros((n, len(STATUS)))
+    limits = np.array([*model.c1_limits, *model.c2_limits], dtype=float)
+    _judge_cells(designs, consts, np.ascontiguousarray(owner, dtype=np.int64), np.ascontiguousarray(cells, dtype=float),
+                 model_vector(model), Lp, _seed_partials(model), limits, float(threshold), bool(torque), bool(actuator),
+                 holds, fails, deficit)
+    return holds, fails, deficit

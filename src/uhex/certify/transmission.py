@@ -35,7 +35,7 @@ def transmission_angles(designs, poses, model: ModelConstants, lengths=None) -> 
     ``lengths``: optional per-design phalanx lengths (Lp, Lm), each (N,), as for
     :func:`uhex.model.linkage.construct`.
     """
-    link = construct(np.atleast_2d(designs), poses, model, lengths=lengths)
+    link = construct(np.atleast_2d(designs), poses, model, lengths=lengths, derivatives=False)
     p = {k: v.value() for k, v in link.points.items()}
     poses = np.atleast_2d(poses)
     phi1, phi2 = -poses[:, 0], -(poses[:, 0] + poses[:, 1])

@@ -13,7 +13,11 @@ N_SEEDS = 2  # derivatives with respect to q_MCP and q_PIP
 
 
 class Dual:
-    """A value ``v`` (any shape) and its gradient ``d`` (shape ``v.shape + (2,)``)."""
+    """A value ``v`` (any shape) and its gradient ``d`` (shape ``v.shape + (seeds,)``, by default 2 seeds).
+
+    Zero seeds (``d`` of shape ``v.shape + (0,)``) carry the values alone, at a fraction of the
+    cost, with the same values bit for bit (a value never depends on the derivatives).
+    """
 
     __slots__ = ("v", "d")
     __array_ufunc__ = None  # let numpy arrays defer to Dual's reflected operators
@@ -28,7 +32,7 @@ class Dual:
 
     def __add__(self, o):
         if not isinstance(o, Dual):  # a constant shifts the value only
-            return Dual(self.v + o, np.broadcast_to(self.d, np.broadcast_shapes(np.shape(o), self.v.shape) + (N_SEEDS,)))
+            return Dual(self.v + o, np.broadcast_to(self.d, np.broadcast_shapes(np.shape(o), self.v.shape) + self.d.shape[-1:]))
         return Dual(self.v + o.v, self.d + o.d)
 
     __radd__ = __add__
@@ -58,7 +62,8 @@ class Dual:
         return Dual(q, (self.d - o.d * q[..., None]) / o.v[..., None])
 
     def __rtruediv__(self, o):
-        return Dual.lift(o) / self
+        o = np.asarray(o, dtype=float)
+        return Dual(o, np.zeros(o.shape + self.d.shape[-1:])) / self
 
 
 def sin(x: Dual) -> Dual:

@@ -47,11 +47,13 @@ def _param(designs: np.ndarray, name: str) -> np.ndarray:
     return designs[:, INDEX[name]][:, None]  # (N, 1): broadcast over poses
 
 
-def construct(designs: np.ndarray, poses: np.ndarray, model: ModelConstants, lengths=None) -> Linkage:
+def construct(designs: np.ndarray, poses: np.ndarray, model: ModelConstants, lengths=None, *,
+              derivatives: bool = True) -> Linkage:
     """Place the linkage for ``designs`` (N, 9) at ``poses`` (P, 2) [rad].
 
     ``lengths``: optional per-design phalanx lengths ``(Lp, Lm)``, each (N,), in place of the
-    model's (a finger population, :mod:`uhex.model.fingers`).
+    model's (a finger population, :mod:`uhex.model.fingers`).  ``derivatives=False``: the
+    positions and unknowns only (duals without seeds; the same values, about 3× faster).
     """
     designs = np.atleast_2d(np.asarray(designs, dtype=float))
     Lp, Lm = (model.Lp, model.Lm) if lengths is None else (np.asarray(x, dtype=float)[:, None] for x in lengths)
@@ -61,8 +63,10 @@ def construct(designs: np.ndarray, poses: np.ndarray, model: ModelConstants, len
     BC, CD, DE, EF, FG, GH, BK, CI, EJ = (_param(designs, v) for v in INDEX)
     sigma1, sigma2, sigma3, sigma4 = model.sigma
 
+    seeds = 2 if derivatives else 0
+
     def const(x):
-        return Dual(np.broadcast_to(np.asarray(x, dtype=float), shape).copy())
+        return Dual(np.broadcast_to(np.asarray(x, dtype=float), shape).copy(), np.zeros(shape + (seeds,)))
 
     def fixed(point):
         return Vec(const(point[0]), const(point[1]))
@@ -70,8 +74,8 @@ def construct(designs: np.ndarray, poses: np.ndarray, model: ModelConstants, len
     # Phalanx directions and their seeds: dφ1/dq = (−1, 0), dφ2/dq = (−1, −1).
     q_mcp = np.broadcast_to(poses[:, 0], shape)
     q_pip = np.broadcast_to(poses[:, 1], shape)
-    phi1 = Dual(-q_mcp, np.broadcast_to(np.array([-1.0, 0.0]), shape + (2,)).copy())
-    phi2 = Dual(-(q_mcp + q_pip), np.broadcast_to(np.array([-1.0, -1.0]), shape + (2,)).copy())
+    phi1 = Dual(-q_mcp, np.broadcast_to(np.array([-1.0, 0.0])[:seeds], shape + (seeds,)).copy())
+    phi2 = Dual(-(q_mcp + q_pip), np.broadcast_to(np.array([-1.0, -1.0])[:seeds], shape + (seeds,)).copy())
     e1, n1, e2 = unit(phi1), normal(phi1), unit(phi2)
     M = fixed((0.0, 0.0))
     K, O, H = fixed(model.K), fixed(model.O), fixed(model.H)
