@@ -303,7 +303,7 @@ def _construct(x, k, cell, mv, Lp, dseed):
     cos2, sin2 = cos_sin(angle(-(m_c + p_c), -m_r, -p_r, dseed[1]))
     cosP, sinP = cos_sin(angle(p_c, 0.0, p_r, dseed[2]))
     cBC, cCD, cCI = const(BC), const(CD), const(CI)
-    BK2, rho2, inv_rho2, a11, a12 = _unpair(k[0]), _unpair(k[1]), _unpair(k[2]), _unpair(k[3]), _unpair(k[4])
+    BK2, rho2, a11, a12 = _unpair(k[0]), _unpair(k[1]), _unpair(k[3]), _unpair(k[4])
     GH2, FG2 = _unpair(k[5]), _unpair(k[6])
 
     kn = add(scale(sin1, -Kx), scale(cos1, Ky))
