@@ -30,6 +30,22 @@ def test_angles_are_folded_and_match_the_closure_arguments():
             assert np.allclose(s2[ok], 0.5 * (lo + hi)[ok], atol=1e-9)
 
 
+def test_the_construction_without_derivatives_places_the_same_points_bit_for_bit():
+    """transmission_angles uses construct(derivatives=False): values must not depend on the seeds."""
+    rng = np.random.default_rng(3)
+    designs = np.vstack([DESIGNS, DESIGNS[1] + rng.normal(0, 2.0, (200, 9))])
+    poses = np.radians(rng.uniform([0, 0], [80, 90], (40, 2)))
+    lengths = (rng.uniform(38, 52, len(designs)), rng.uniform(20, 30, len(designs)))
+    full = construct(designs, poses, MODEL, lengths=lengths)
+    lean = construct(designs, poses, MODEL, lengths=lengths, derivatives=False)
+    assert lean.c1.d.shape == full.c1.v.shape + (0,)
+    assert not full.closed.all() and full.closed.any()
+    for k in full.points:
+        assert np.array_equal(full.points[k].value(), lean.points[k].value(), equal_nan=True), k
+    assert np.array_equal(full.unknowns(), lean.unknowns(), equal_nan=True)
+    assert np.array_equal(full.deficit, lean.deficit)
+
+
 def test_mu_b_is_the_angle_of_the_crank_against_the_slider_normal():
     poses = np.radians([[30.0, 40.0]])
     link = construct(DESIGNS[:1], poses, MODEL)

@@ -3,9 +3,17 @@
 Long because it repeats, scalar by scalar, the Taylor-dual arithmetic of :mod:`.taylor` and
 the construction of :mod:`.enclosure` (the same operations, the same rounding allowances, in
 the same order), so that a cell costs microseconds instead of the numpy path's ~150 µs.
-Each cell's forms are written to its own rows of a preallocated output (``prange`` over
+Each cell's results are written to its own rows of a preallocated output (``prange`` over
 cells), so the result does not depend on the number of threads.  The tests hold it to the
 numpy path.
+
+Two entry points share one construction (:func:`_construct`): :func:`enclose` writes every
+quantity's forms out (as the numpy path returns them), and :func:`cell_status`, what the
+bisection calls, decides each constraint on the cell inside the compiled loop from only the
+forms that decide it (values of the closures and windows, two partials for the ratio), as
+:func:`.constraints.constraint_status` does on :func:`enclose`'s forms, bit for bit.  The
+design's pose-independent duals (BK², ρ², the rotation-scaling A, …) are computed once per
+design (:func:`design_constants`), not at every cell.
 
 A form is a tuple (c0, c_m, c_p, c_mm, c_mp, c_pp, e); a Taylor dual a 3-tuple of forms (the
 value, then the partial along each of the two seeds of :func:`.enclosure.seed_directions`).
