@@ -16,7 +16,6 @@ sampled-infeasible ones.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +26,6 @@ from ..model.sweep import sweep_poses
 from .cells import INITIAL_CELL_DEG, cell_area_fraction, cell_size, centres, domain_cells, split
 from .constraints import ORDER, Options, constraint_status
 from .enclosure import enclose
-from .taylor import up
 
 #: Default finest cell (degrees): a cell still undecided at this size counts as failing.
 MIN_CELL_DEG = 0.01
@@ -97,25 +95,9 @@ def cell_judge(designs, Lp, model, options: Options, rows=None):
     asked about (default all; the compiled path prepares their constants once).
     """
     if resolve_backend() == "numba":
-        from .numba_enclosure import STATUS, cell_status, design_constants
+        from .numba_enclosure import status_function
 
-        names = [k for k in STATUS if not k.startswith("transmission_")]
-        threshold = 0.0
-        if options.mu_min_deg > 0:
-            names += [f"transmission_{x}" for x in options.mu_angles]
-            threshold = float(up(math.sin(math.radians(options.mu_min_deg)) ** 2))
-        columns = [STATUS.index(k) for k in names]
-        actuator = "transmission_A" in names
-        rows = np.arange(len(designs)) if rows is None else rows
-        consts = np.zeros((len(designs),) + design_constants(designs[:0], model).shape[1:])
-        consts[rows] = design_constants(designs[rows], model)
-        designs, Lp = np.ascontiguousarray(designs, dtype=float), np.ascontiguousarray(Lp, dtype=float)
-
-        def compiled(owner, cells):
-            holds, fails, deficit = cell_status(designs, consts, Lp, owner, cells, model,
-                                                options.ratio_on == "torque", threshold, actuator)
-            return {k: (holds[:, j], fails[:, j], deficit[:, j]) for k, j in zip(names, columns)}
-        return compiled
+        return status_function(designs, Lp, model, options, np.arange(len(designs)) if rows is None else rows)
 
     def reference(owner, cells):
         parts = []

@@ -62,6 +62,19 @@ class Options:
             raise ValueError(f"mu_min_deg must lie in [0, 90), got {self.mu_min_deg!r}")
 
 
+def constraint_names(options: Options) -> list[str]:
+    """The constraints judged under ``options``, in the order :func:`constraint_status` returns them."""
+    names = list(ORDER)
+    if options.mu_min_deg > 0:
+        names += [f"transmission_{x}" for x in options.mu_angles]
+    return names
+
+
+def sin2_threshold(options: Options) -> float:
+    """sin²μ_min, rounded up: the transmission constraint's bound on the closure arguments."""
+    return float(up(math.sin(math.radians(options.mu_min_deg)) ** 2))
+
+
 def _status(lo, hi, strict: bool):
     with np.errstate(invalid="ignore"):
         holds = lo > 0 if strict else lo >= 0
@@ -104,7 +117,7 @@ def constraint_status(enc: dict[str, TaylorDual], model: ModelConstants, options
         c, e = enc["psi"]
         out["torque_ratio"] = ratio_status(*(form_range(c[:, j], e[:, j]) for j in (0, 1)))
     if options.mu_min_deg > 0:
-        threshold = up(math.sin(math.radians(options.mu_min_deg)) ** 2)
+        threshold = sin2_threshold(options)
         for x in options.mu_angles:
             lo, hi = enc[f"s{x}"].value
             out[f"transmission_{x}"] = _status(down(lo - threshold), up(hi - threshold), strict=False)

@@ -511,3 +511,23 @@ def cell_status(designs, consts, Lp, owner, cells, model: ModelConstants, torque
                  model_vector(model), Lp, _seed_partials(model), limits, float(threshold), bool(torque), bool(actuator),
                  holds, fails, deficit)
     return holds, fails, deficit
+
+
+def status_function(designs, Lp, model: ModelConstants, options, rows):
+    """``status(owner, cells)`` → dict name → (holds, fails, deficit) under ``options`` (see
+    :func:`uhex.certify.check.cell_judge`), from :func:`cell_status`; the constants of the
+    designs ``rows`` are computed here, once."""
+    from .constraints import constraint_names, sin2_threshold
+
+    names = constraint_names(options)
+    columns = [STATUS.index(k) for k in names]
+    threshold = sin2_threshold(options) if options.mu_min_deg > 0 else 0.0
+    actuator, torque = "transmission_A" in names, options.ratio_on == "torque"
+    designs, Lp = np.ascontiguousarray(designs, dtype=float), np.ascontiguousarray(Lp, dtype=float)
+    consts = np.zeros((len(designs), len(CONSTANTS), 2))
+    consts[rows] = design_constants(designs[rows], model)
+
+    def status(owner, cells):
+        holds, fails, deficit = cell_status(designs, consts, Lp, owner, cells, model, torque, threshold, actuator)
+        return {k: (holds[:, j], fails[:, j], deficit[:, j]) for k, j in zip(names, columns)}
+    return status
