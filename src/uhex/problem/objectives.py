@@ -178,7 +178,7 @@ def sweep_of(designs, model: ModelConstants, settings: ObjectiveSettings, *, joi
     ev = evaluate(designs, model) if backend is None else evaluate(designs, model, backend=backend)
     pts = finger = None
     if joints:
-        link = construct(designs, sweep_poses(model), model)
+        link = construct(designs, sweep_poses(model), model, derivatives=False)  # positions only
         closed = link.closed[..., None]
         value = {k: np.where(closed, v.value(), np.nan) for k, v in link.points.items()}
         pts = {k: value[k] for k in LINKAGE_JOINTS}
