@@ -53,7 +53,7 @@ def construct(designs: np.ndarray, poses: np.ndarray, model: ModelConstants, len
 
     ``lengths``: optional per-design phalanx lengths ``(Lp, Lm)``, each (N,), in place of the
     model's (a finger population, :mod:`uhex.model.fingers`).  ``derivatives=False``: the
-    positions and unknowns only (duals without seeds; the same values, about 3× faster).
+    positions and unknowns only (duals without seeds: the same values, ≈ 6× faster).
     """
     designs = np.atleast_2d(np.asarray(designs, dtype=float))
     Lp, Lm = (model.Lp, model.Lm) if lengths is None else (np.asarray(x, dtype=float)[:, None] for x in lengths)
