@@ -56,14 +56,18 @@ class Dual:
 
     __rmul__ = __mul__
 
+    def _constant(self, o) -> "Dual":
+        """A constant as a dual with this dual's seeds (zero derivatives)."""
+        o = np.asarray(o, dtype=float)
+        return Dual(o, np.zeros(o.shape + self.d.shape[-1:]))
+
     def __truediv__(self, o):
-        o = Dual.lift(o)
+        o = o if isinstance(o, Dual) else self._constant(o)
         q = self.v / o.v
         return Dual(q, (self.d - o.d * q[..., None]) / o.v[..., None])
 
     def __rtruediv__(self, o):
-        o = np.asarray(o, dtype=float)
-        return Dual(o, np.zeros(o.shape + self.d.shape[-1:])) / self
+        return self._constant(o) / self
 
 
 def sin(x: Dual) -> Dual:
