@@ -250,6 +250,8 @@ def _store(out, i, q, a):
 #: The design's pose-independent duals, computed once per design (:func:`_constants`); a
 #: constant dual has zero partials and a value form (c0, 0, 0, 0, 0, 0, e), kept as (c0, e).
 CONSTANTS = ("BK2", "rho2", "inv_rho2", "a11", "a12", "GH2", "FG2", "inv_BK2", "inv_GF2", "r", "AH2")
+(I_BK2, I_RHO2, I_INV_RHO2, I_A11, I_A12, I_GH2, I_FG2, I_INV_BK2, I_INV_GF2, I_R,
+ I_AH2) = range(len(CONSTANTS))  # their rows (compile-time constants in the kernels)
 
 
 @njit(**OPTS)
@@ -311,8 +313,8 @@ def _construct(x, k, cell, mv, Lp, dseed):
     cos2, sin2 = cos_sin(angle(-(m_c + p_c), -m_r, -p_r, dseed[1]))
     cosP, sinP = cos_sin(angle(p_c, 0.0, p_r, dseed[2]))
     cBC, cCD, cCI = const(BC), const(CD), const(CI)
-    BK2, rho2, a11, a12 = _unpair(k[0]), _unpair(k[1]), _unpair(k[3]), _unpair(k[4])
-    GH2, FG2 = _unpair(k[5]), _unpair(k[6])
+    BK2, rho2, a11, a12 = _unpair(k[I_BK2]), _unpair(k[I_RHO2]), _unpair(k[I_A11]), _unpair(k[I_A12])
+    GH2, FG2 = _unpair(k[I_GH2]), _unpair(k[I_FG2])
 
     kn = add(scale(sin1, -Kx), scale(cos1, Ky))
     ke = add(scale(cos1, Kx), scale(sin1, Ky))
@@ -343,7 +345,7 @@ def _construct(x, k, cell, mv, Lp, dseed):
 @njit(**OPTS)
 def _actuator(k, gx, gy, mv):
     """Step 6: the actuator's vector O→A and the bell-crank arm H→A (duals)."""
-    r = _unpair(k[9])
+    r = _unpair(k[I_R])
     ahx, ahy = mul(r, gy), neg(mul(r, gx))
     return add(ahx, const(mv[4] - mv[2])), add(ahy, const(mv[5] - mv[3])), ahx, ahy
 
@@ -362,10 +364,10 @@ def _cell(x, k, cell, mv, Lp, dseed, out, i):
     oax, oay, ahx, ahy = _actuator(k, gx, gy, mv)
     l2 = add(mul(oax, oax), mul(oay, oay))
     cross = sub(mul(oax, ahy), mul(oay, ahx))
-    _store(out, i, 0, mul(d1, _unpair(k[7])))
-    _store(out, i, 1, mul(d2, _unpair(k[2])))
-    _store(out, i, 2, mul(d3, _unpair(k[8])))
-    _store(out, i, 3, mul(mul(cross, cross), recip(mul(l2, _unpair(k[10])))))
+    _store(out, i, 0, mul(d1, _unpair(k[I_INV_BK2])))
+    _store(out, i, 1, mul(d2, _unpair(k[I_INV_RHO2])))
+    _store(out, i, 2, mul(d3, _unpair(k[I_INV_GF2])))
+    _store(out, i, 3, mul(mul(cross, cross), recip(mul(l2, _unpair(k[I_AH2])))))
     _store(out, i, 4, c1)
     _store(out, i, 5, c2)
     _store(out, i, 6, sqrt(l2))
@@ -457,7 +459,7 @@ def _judge_ratio(a, b, holds, fails, deficit, i, j):
 @njit(**OPTS)
 def _judge_cell(x, k, cell, mv, Lp, dseed, limits, threshold, torque, actuator, holds, fails, deficit, i):
     d1, d2, d3, c1, c2, gx, gy = _construct(x, k, cell, mv, Lp, dseed)
-    s = (fmul(d1[0], _unpair(k[7])[0]), fmul(d2[0], _unpair(k[2])[0]), fmul(d3[0], _unpair(k[8])[0]))
+    s = (fmul(d1[0], _unpair(k[I_INV_BK2])[0]), fmul(d2[0], _unpair(k[I_INV_RHO2])[0]), fmul(d3[0], _unpair(k[I_INV_GF2])[0]))
     for j in range(3):
         _judge(frange_lo(s[j]), frange_hi(s[j]), True, holds, fails, deficit, i, j)
         _judge(_down(frange_lo(s[j]) - threshold), _up(frange_hi(s[j]) - threshold), False,
@@ -476,7 +478,7 @@ def _judge_cell(x, k, cell, mv, Lp, dseed, limits, threshold, torque, actuator, 
             _judge_ratio(l_OA[1], l_OA[2], holds, fails, deficit, i, 7)
         if actuator:
             cross = fadd(fmul(oax[0], ahy[0]), fneg(fmul(oay[0], ahx[0])))
-            sA = fmul(fmul(cross, cross), fapply(fmul(l2[0], _unpair(k[10])[0]), RECIP[0], RECIP[1]))
+            sA = fmul(fmul(cross, cross), fapply(fmul(l2[0], _unpair(k[I_AH2])[0]), RECIP[0], RECIP[1]))
             _judge(_down(frange_lo(sA) - threshold), _up(frange_hi(sA) - threshold), False,
                    holds, fails, deficit, i, 11)
     if not torque:
