@@ -461,9 +461,9 @@ def _judge_cell(x, k, cell, mv, Lp, dseed, limits, threshold, torque, actuator, 
     d1, d2, d3, c1, c2, gx, gy = _construct(x, k, cell, mv, Lp, dseed)
     s = (fmul(d1[0], _unpair(k[I_INV_BK2])[0]), fmul(d2[0], _unpair(k[I_INV_RHO2])[0]), fmul(d3[0], _unpair(k[I_INV_GF2])[0]))
     for j in range(3):
-        _judge(frange_lo(s[j]), frange_hi(s[j]), True, holds, fails, deficit, i, j)
-        _judge(_down(frange_lo(s[j]) - threshold), _up(frange_hi(s[j]) - threshold), False,
-               holds, fails, deficit, i, 8 + j)
+        lo, hi = frange_lo(s[j]), frange_hi(s[j])
+        _judge(lo, hi, True, holds, fails, deficit, i, j)
+        _judge(_down(lo - threshold), _up(hi - threshold), False, holds, fails, deficit, i, 8 + j)
     for j in range(2):
         c = c1 if j == 0 else c2
         lo, hi = frange_lo(c[0]), frange_hi(c[0])
