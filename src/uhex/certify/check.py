@@ -111,7 +111,7 @@ def cell_judge(designs, Lp, model, options: Options, rows=None):
 
 def certify(designs, model: ModelConstants | None = None, options: Options = Options(), *,
             min_cell_deg: float = MIN_CELL_DEG, initial_cell_deg: float = INITIAL_CELL_DEG,
-            max_cells: int = MAX_CELLS, fingers=None) -> CertifiedResult:
+            max_cells: int = MAX_CELLS, fingers=None, sampled=None) -> CertifiedResult:
     """Certify designs (N, 9) over the model's continuous pose domain (see module docstring).
 
     ``options``: the transmission constraint and how the torque ratio is judged (:class:`Options`).
@@ -119,14 +119,17 @@ def certify(designs, model: ModelConstants | None = None, options: Options = Opt
     on every finger in the same vectorised passes (the sampled check by
     :func:`uhex.backend.evaluate_fingers`, the cells of all pairs enclosed together), and the
     result's rows are the N·F (design, finger) pairs, design-major (:meth:`CertifiedResult.finger`).
+    ``sampled``: the sampled check of these designs (on these fingers, per finger as
+    :func:`~uhex.backend.evaluate_fingers` returns it) when the caller has already made it on
+    the backend in force; it is then not made again.
     """
     model = model or load_model()
     designs = np.atleast_2d(np.asarray(designs, dtype=float))
     if fingers is None:
-        ev, lengths = evaluate(designs, model), None
+        ev, lengths = (evaluate(designs, model) if sampled is None else sampled), None
     else:
         Lp, Lm = (np.atleast_1d(np.asarray(x, dtype=float)) for x in fingers)
-        ev = evaluate_fingers(designs, Lp, Lm, model).pairs()
+        ev = (evaluate_fingers(designs, Lp, Lm, model) if sampled is None else sampled).pairs()
         lengths = (np.tile(Lp, len(designs)), np.tile(Lm, len(designs)))
         designs = np.repeat(designs, len(Lp), axis=0)
     n = len(designs)

@@ -54,6 +54,10 @@ class Evaluation:
         """The inverse of :meth:`per_finger`: arrays (N, F, …) → rows design-major over the pairs."""
         return self._map(lambda a: a.reshape((-1,) + a.shape[2:]))
 
+    def fingers(self, idx) -> "Evaluation":
+        """The fingers ``idx`` (a list) of a :meth:`per_finger` evaluation, in that order (arrays (N, len(idx), …))."""
+        return self._map(lambda a: a[:, list(idx)])
+
     def finger(self, f: int) -> "Evaluation":
         """Finger ``f``'s results from a :meth:`per_finger` evaluation (arrays over the designs)."""
         return self._map(lambda a: a[:, f])

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..backend import evaluate_fingers
+from ..backend import evaluate_fingers, resolve_backend
 from ..model.constants import ModelConstants
 from ..model.fingers import Population
 
@@ -73,9 +73,13 @@ def judge_population(formulation, designs, model: ModelConstants, population: Po
         # fingers that share the lengths it sees share one certificate.  The distinct ones are
         # certified together, every (design, finger) pair in the same vectorised passes.
         seen = [(f.Lp, f.Lm) if model.clearance.as_constraint else f.Lp for f in population.fingers]
-        distinct = [population.fingers[seen.index(k)] for k in dict.fromkeys(seen)]
+        first = [seen.index(k) for k in dict.fromkeys(seen)]
+        distinct = [population.fingers[j] for j in first]
+        # The sampled check just made is certify's own when it ran on the backend certify follows.
+        same = resolve_backend("auto" if backend is None else backend) == resolve_backend()
         res = certify(designs, model, formulation.options(),
-                      fingers=([f.Lp for f in distinct], [f.Lm for f in distinct]))
+                      fingers=([f.Lp for f in distinct], [f.Lm for f in distinct]),
+                      sampled=ev.fingers(first) if same else None)
         by_key = {k: res.finger(j, len(distinct)) for j, k in enumerate(dict.fromkeys(seen))}
         certificates = [by_key[k] for k in seen]
         feasible = np.stack([c.certified for c in certificates], axis=1)
