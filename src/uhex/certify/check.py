@@ -25,7 +25,7 @@ from ..model.constants import ModelConstants, load_model
 from ..model.sweep import sweep_poses
 from .cells import INITIAL_CELL_DEG, cell_area_fraction, cell_size, centres, domain_cells, split
 from .constraints import ORDER, Options, constraint_status
-from .enclosure import enclose
+from .enclosure import enclose, row_lengths
 
 #: Default finest cell (degrees): a cell still undecided at this size counts as failing.
 MIN_CELL_DEG = 0.01
@@ -146,7 +146,7 @@ def certify(designs, model: ModelConstants | None = None, options: Options = Opt
     todo = np.flatnonzero(ev.feasible)
     if options.mu_min_deg > 0 and len(todo):
         todo = _sampled_transmission(designs, todo, model, options, res, lengths)
-    Lp = np.full(n, float(model.Lp)) if lengths is None else lengths[0]
+    Lp = row_lengths(None if lengths is None else lengths[0], model, n)
     status = cell_judge(designs, Lp, model, options, rows=todo)
     _bisect(todo, model, res, status, min_cell_deg, initial_cell_deg, max_cells)
     return res
