@@ -273,3 +273,38 @@ def test_the_path_is_inside_the_rectangle_so_grid_certified_designs_are_path_cer
     assert grid.certified.any()
     assert not (grid.certified & ~path.certified).any()
     assert (path.cells[path.certified] < grid.cells[path.certified]).all()
+
+
+def _loop_bisection(designs, Lp, todo, model, options, res, min_cell_deg, initial_cell_deg, max_cells,
+                    per_round=None):
+    """The numpy loop of rounds (``check._bisect``) on the compiled cell status."""
+    from uhex.certify import check
+
+    check._bisect(todo, model, res, check.cell_judge(designs, Lp, model, options, rows=todo), min_cell_deg,
+                  initial_cell_deg, max_cells, per_round or check.PER_ROUND)
+
+
+@pytest.mark.parametrize("options, mode, limits", [
+    (Options(ratio_on="direction", mu_min_deg=8.0), "grid", {}),
+    (Options(), "grid", {"max_cells": 120}),
+    (Options(ratio_on="direction", mu_min_deg=2.0, mu_angles=("B", "J", "G", "A")), "path", {}),
+    (Options(ratio_on="direction"), "grid", {"min_cell_deg": 0.7}),
+], ids=["mu8", "torque-capped", "path-mu-all", "coarse-finest"])
+def test_the_compiled_bisection_is_the_loop_of_rounds_field_by_field(monkeypatch, options, mode, limits):
+    """One design per thread (numba_bisection) gives what the rounds over all designs give, bit for bit."""
+    pytest.importorskip("numba")
+    from uhex.certify import check
+
+    monkeypatch.setenv("UHEX_BACKEND", "numba")
+    model = MODEL.replace(sweep_mode=mode)
+    designs = np.vstack([_sampled_feasible(120, 6), published_designs(), design_vector(ARTEFACT_1154)])
+    fingers = (np.array([42.0, 48.0]), np.array([25.0, 29.0]))
+    compiled = certify(designs, model, options, fingers=fingers, **limits)
+    monkeypatch.setattr(check, "_bisect_compiled", _loop_bisection)
+    loop = certify(designs, model, options, fingers=fingers, **limits)
+    for k, v in vars(loop).items():
+        got = getattr(compiled, k)
+        assert (np.array_equal(got, v, equal_nan=True) if v.dtype != object else (got == v).all()), k
+    tried = compiled.sampled_feasible
+    assert compiled.certified.any() and (tried & ~compiled.certified).any()
+    assert compiled.cells[tried].min() > 0

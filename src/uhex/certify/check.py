@@ -6,7 +6,9 @@ violation).  Each sampled-feasible design is then checked on cells that cover th
 domain: second-order Taylor enclosures of every constraint over a cell (:mod:`.enclosure`) decide
 it as holding, failing or undecided (:mod:`.constraints`); undecided cells are bisected down
 to ``min_cell_deg``; a cell still undecided there counts as failing.  A design is
-*certified* when every cell of a cover holds every constraint.
+*certified* when every cell of a cover holds every constraint.  Under a transmission
+constraint, a design the cells do not certify whose μ falls below μ_min at a sampled pose
+fails there (a certified design cannot: the cells cover the sampled poses).
 
 The graded violation is 0 exactly when certified; for a sampled-feasible design that is not
 certified it is the sum, over the failing and undecided cells of the round in which it
@@ -52,7 +54,7 @@ class CertifiedResult:
     proven: np.ndarray               # the failure is proven (sampled or interval), not only undecided
     cell: np.ndarray                 # (N, 4) degrees: the failing or undecided cell (NaN if none)
     pose: np.ndarray                 # (N, 2) degrees: a pose that violates (NaN if none is known)
-    cells: np.ndarray                # cells enclosed per design
+    cells: np.ndarray                # cells enclosed per design (0: the sampled check decided)
 
     def finger(self, f: int, n_fingers: int) -> "CertifiedResult":
         """Finger ``f``'s rows of a result over (design, finger) pairs (``certify(fingers=…)``)."""
@@ -144,18 +146,44 @@ def certify(designs, model: ModelConstants | None = None, options: Options = Opt
         if ev.first_failure[i] >= 0:
             res.pose[i] = poses_deg[ev.first_failure[i]]
     todo = np.flatnonzero(ev.feasible)
-    if options.mu_min_deg > 0 and len(todo):
-        todo = _sampled_transmission(designs, todo, model, options, res, lengths)
     Lp = row_lengths(None if lengths is None else lengths[0], model, n)
-    status = cell_judge(designs, Lp, model, options, rows=todo)
-    _bisect(todo, model, res, status, min_cell_deg, initial_cell_deg, max_cells)
+    if resolve_backend() == "numba":
+        _bisect_compiled(designs, Lp, todo, model, options, res, min_cell_deg, initial_cell_deg, max_cells)
+    else:
+        status = cell_judge(designs, Lp, model, options, rows=todo)
+        _bisect(todo, model, res, status, min_cell_deg, initial_cell_deg, max_cells)
+    if options.mu_min_deg > 0:
+        # A certified design has μ ≥ μ_min at every pose, the sampled ones included, so only
+        # the others can fail the sampled μ; where one does, that sampled pose is its verdict.
+        _sampled_transmission(designs, todo[~res.certified[todo]], model, options, res, lengths)
     return res
 
 
+def _bisect_compiled(designs, Lp, todo, model, options, res, min_cell_deg, initial_cell_deg, max_cells,
+                     per_round=PER_ROUND):
+    """:func:`_bisect` compiled, one design per thread (:mod:`.numba_bisection`): the same result."""
+    from .numba_bisection import FAILS, NONE, UNDECIDED, bisect
+
+    kind, used, measure, cell, pose, name, at_centre = bisect(
+        designs, Lp, model, options, todo, domain_cells(model, initial_cell_deg), min_cell_deg, max_cells, per_round)
+    res.cells[todo] = used
+    done, failed = todo[kind == NONE], kind != NONE
+    res.certified[done], res.violation[done] = True, 0.0
+    rows = todo[failed]
+    res.violation[rows] = np.maximum(MIN_VIOLATION, measure[failed])
+    res.cell[rows], res.failing[rows] = cell[failed], name[failed]
+    proven = (kind == FAILS) | ((kind == UNDECIDED) & (at_centre != ""))
+    res.failing[todo[(kind == UNDECIDED) & proven]] = at_centre[(kind == UNDECIDED) & proven]
+    res.proven[todo[proven]] = True
+    res.pose[todo[proven]] = pose[proven]
+
+
 def _sampled_transmission(designs, todo, model, options: Options, res, lengths=None):
-    """Sampled-feasible designs whose sampled μ falls below μ_min fail there (proven)."""
+    """Designs ``todo`` whose sampled μ falls below μ_min fail there (proven; no failing cell)."""
     from .transmission import transmission_angles
 
+    if not len(todo):
+        return
     poses = sweep_poses(model)
     mu = transmission_angles(designs[todo], poses, model, None if lengths is None else (lengths[0][todo], lengths[1][todo]))
     mu_min_deg = options.mu_min_deg
@@ -168,8 +196,8 @@ def _sampled_transmission(designs, todo, model, options: Options, res, lengths=N
             res.failing[i], res.proven[i] = f"transmission_{x}", True
             res.pose[i] = np.degrees(poses[p])
             res.violation[i] = max(MIN_VIOLATION, float(np.sum(np.maximum(mu_min_deg - mu[x][j], 0.0))) / 90.0)
+            res.cell[i] = np.nan
             keep[j] = False
-    return todo[keep]
 
 
 def _take(owner, cells, per_round):

@@ -191,6 +191,35 @@ def mul(a, b):
     return (fmul(v, w), fadd(fmul(a[1], w), fmul(v, b[1])), fadd(fmul(a[2], w), fmul(v, b[2])))
 
 
+@njit(**FORM_OPTS)
+def _fmul_by_constant(c, e, w):
+    """fmul((c, 0, 0, 0, 0, 0, e), w) without its products with zero: the same bits for finite w."""
+    mb = abs(w[0]) + flin(w) + fquad(w)
+    ma = abs(c)
+    err = ma * w[6] + mb * e + e * w[6] + W * (ma + e) * (mb + w[6])
+    return (c * w[0], c * w[1], c * w[2], c * w[3], c * w[4], c * w[5], err)
+
+
+@njit(**FORM_OPTS)
+def _rounded(x):
+    """fadd(zero form, x): x with fadd's rounding allowance."""
+    return (x[0], x[1], x[2], x[3], x[4], x[5], x[6] + W * fmag(x))
+
+
+@njit(**OPTS)
+def cmul(a, b):
+    """mul(a, b) for a constant dual a (zero partials, value (c, 0, 0, 0, 0, 0, e)), the same bits.
+
+    The general product spends most of its work multiplying a's zero coefficients; they add
+    exact zeros, so skipping them changes nothing while every operand is finite (else: mul)."""
+    c, e = a[0][0], a[0][6]
+    for w in b:
+        if not abs(w[0]) + flin(w) + fquad(w) + w[6] < math.inf:
+            return mul(a, b)
+    return (_fmul_by_constant(c, e, b[0]), _rounded(_fmul_by_constant(c, e, b[1])),
+            _rounded(_fmul_by_constant(c, e, b[2])))
+
+
 @njit(**OPTS)
 def _unary(a, value_k, value_p, factor_k, factor_p):
     g = fapply(a[0], value_k, value_p)
@@ -322,19 +351,19 @@ def _construct(x, k, cell, mv, Lp, dseed):
     d1 = sub(BK2, mul(t, t))
     c1 = add(add(ke, scale(sqrt(d1), s1)), cBC)
     m = sub(sub(const(Lp), c1), cCD)
-    t = sub(mul(m, sinP), mul(cCI, cosP))
+    t = sub(mul(m, sinP), cmul(cCI, cosP))
     d2 = sub(rho2, mul(t, t))
-    c2 = add(neg(add(mul(m, cosP), mul(cCI, sinP))), scale(sqrt(d2), s2))
+    c2 = add(neg(add(mul(m, cosP), cmul(cCI, sinP))), scale(sqrt(d2), s2))
     t = add(c1, cCD)
-    Dx = sub(mul(t, cos1), mul(cCI, sin1))
-    Dy = add(mul(t, sin1), mul(cCI, cos1))
+    Dx = sub(mul(t, cos1), cmul(cCI, sin1))
+    Dy = add(mul(t, sin1), cmul(cCI, cos1))
     vx = sub(add(scale(cos1, Lp), mul(c2, cos2)), Dx)
     vy = sub(add(scale(sin1, Lp), mul(c2, sin2)), Dy)
-    dx = sub(sub(add(Dx, mul(a11, vx)), mul(a12, vy)), const(Hx))
-    dy = sub(add(add(Dy, mul(a12, vx)), mul(a11, vy)), const(Hy))
+    dx = sub(sub(add(Dx, cmul(a11, vx)), cmul(a12, vy)), const(Hx))
+    dy = sub(add(add(Dy, cmul(a12, vx)), cmul(a11, vy)), const(Hy))
     dist2 = add(mul(dx, dx), mul(dy, dy))
     kk = scale(sub(add(dist2, GH2), FG2), 0.5)
-    d3 = sub(mul(GH2, dist2), mul(kk, kk))
+    d3 = sub(cmul(GH2, dist2), mul(kk, kk))
     root3 = scale(sqrt(d3), s3)
     inv_dist2 = recip(dist2)
     gx = mul(sub(mul(kk, dx), mul(root3, dy)), inv_dist2)
@@ -346,7 +375,7 @@ def _construct(x, k, cell, mv, Lp, dseed):
 def _actuator(k, gx, gy, mv):
     """Step 6: the actuator's vector O→A and the bell-crank arm H→A (duals)."""
     r = _unpair(k[I_R])
-    ahx, ahy = mul(r, gy), neg(mul(r, gx))
+    ahx, ahy = cmul(r, gy), neg(cmul(r, gx))
     return add(ahx, const(mv[4] - mv[2])), add(ahy, const(mv[5] - mv[3])), ahx, ahy
 
 
@@ -515,19 +544,31 @@ def cell_status(designs, consts, Lp, owner, cells, model: ModelConstants, torque
     return holds, fails, deficit
 
 
+def judged(options):
+    """What :func:`cell_status` judges under ``options``: the constraints' names, their STATUS
+    columns, the transmission threshold sin²μ_min (0 if none), the ratio rule (torque?), μ_A?"""
+    from .constraints import constraint_names, sin2_threshold
+
+    names = constraint_names(options)
+    threshold = sin2_threshold(options) if options.mu_min_deg > 0 else 0.0
+    return (names, [STATUS.index(k) for k in names], threshold, options.ratio_on == "torque",
+            "transmission_A" in names)
+
+
+def constants_of_rows(designs, model: ModelConstants, rows) -> np.ndarray:
+    """:func:`design_constants` of the designs ``rows`` (zeros elsewhere: never read)."""
+    consts = np.zeros((len(designs), len(CONSTANTS), 2))
+    consts[rows] = design_constants(designs[rows], model)
+    return consts
+
+
 def status_function(designs, Lp, model: ModelConstants, options, rows):
     """``status(owner, cells)`` → dict name → (holds, fails, deficit) under ``options`` (see
     :func:`uhex.certify.check.cell_judge`), from :func:`cell_status`; the constants of the
     designs ``rows`` are computed here, once."""
-    from .constraints import constraint_names, sin2_threshold
-
-    names = constraint_names(options)
-    columns = [STATUS.index(k) for k in names]
-    threshold = sin2_threshold(options) if options.mu_min_deg > 0 else 0.0
-    actuator, torque = "transmission_A" in names, options.ratio_on == "torque"
+    names, columns, threshold, torque, actuator = judged(options)
     designs, Lp = np.ascontiguousarray(designs, dtype=float), np.ascontiguousarray(Lp, dtype=float)
-    consts = np.zeros((len(designs), len(CONSTANTS), 2))
-    consts[rows] = design_constants(designs[rows], model)
+    consts = constants_of_rows(designs, model, rows)
 
     def status(owner, cells):
         holds, fails, deficit = cell_status(designs, consts, Lp, owner, cells, model, torque, threshold, actuator)

@@ -1,0 +1,207 @@
+"""The adaptive bisection of :func:`uhex.certify.check._bisect`, compiled: one design per thread.
+
+The numpy loop runs every design's rounds together and pays Python's overhead at every round
+(357 rounds in a certified GA run) and the compiled cell kernel's thread start-up on ever
+smaller batches.  A design's rounds depend on no other design, so here each design runs its
+own rounds to the end on one thread (``prange`` over designs), with the same rounds as the
+numpy loop: the same cells in the same order, the same cell kernel
+(:func:`.numba_enclosure._judge_cell`), the same sums in the same order.  The result is
+therefore the numpy loop's field by field, whatever the number of threads (the tests hold it
+to that).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ..model.constants import ModelConstants
+from .numba_enclosure import OPTS, STATUS, _judge_cell, _seed_partials, constants_of_rows, judged, model_vector
+
+#: What :func:`bisect_designs` reports of a design's failure: its kind (NONE: certified).
+NONE, FAILS, UNDECIDED = 0, 1, 2
+
+
+@njit(**OPTS)
+def _size(c):
+    return max(c[1] - c[0], c[3] - c[2])
+
+
+@njit(**OPTS)
+def _share(c, grid, m_max, p_max):
+    """As :func:`.cells.cell_area_fraction`."""
+    if grid:
+        return (c[1] - c[0]) * (c[3] - c[2]) / (m_max * p_max)
+    return max(c[1] - c[0], c[3] - c[2]) / max(m_max, p_max)
+
+
+@njit(**OPTS)
+def _grow(a, n):
+    """``a`` with room for at least ``n`` rows (its first rows kept)."""
+    if n <= a.shape[0]:
+        return a
+    b = np.empty((max(n, 2 * a.shape[0]), a.shape[1]))
+    b[:a.shape[0]] = a
+    return b
+
+
+@njit(**OPTS)
+def _put_kids(c, grid, out, at):
+    """The children of cell c into out[at:], as :func:`.cells.split`; returns the next free row."""
+    a, b, lo, hi = c[0], c[1], c[2], c[3]
+    m_mid, p_mid = 0.5 * (a + b), 0.5 * (lo + hi)
+    if grid:
+        kids = ((a, m_mid, lo, p_mid), (m_mid, b, lo, p_mid), (a, m_mid, p_mid, hi), (m_mid, b, p_mid, hi))
+        for k in range(4):
+            for j in range(4):
+                out[at + k, j] = kids[k][j]
+        return at + 4
+    kids2 = ((a, m_mid, lo, p_mid), (m_mid, b, p_mid, hi))
+    for k in range(2):
+        for j in range(4):
+            out[at + k, j] = kids2[k][j]
+    return at + 2
+
+
+@njit(**OPTS)
+def _design(x, k, Lp, start, mv, dseed, limits, threshold, torque, actuator, columns, grid, m_max, p_max,
+            min_cell, max_cells, per_round, out_cell, out_pose, out_col):
+    """One design's bisection; returns (kind, cells enclosed, measure) and fills out_*."""
+    n_col = len(STATUS)
+    pool = start.copy()
+    n = start.shape[0]
+    holds = np.zeros((n, n_col), np.bool_)
+    fails = np.zeros((n, n_col), np.bool_)
+    deficit = np.zeros((n, n_col))
+    centre = np.zeros(4)
+    used = 0
+    while n > 0:
+        # This round: the quota smallest pending cells (stable), enclosed in pool order.
+        sizes = np.empty(n)
+        for i in range(n):
+            sizes[i] = _size(pool[i])
+        order = np.argsort(sizes, kind="mergesort")
+        quota = max(per_round, (n + 1) // 2)
+        now = np.zeros(n, np.bool_)
+        for r in range(min(quota, n)):
+            now[order[r]] = True
+        m = 0
+        for i in range(n):
+            if now[i]:
+                m += 1
+        if holds.shape[0] < m:
+            holds = np.zeros((m, n_col), np.bool_)
+            fails = np.zeros((m, n_col), np.bool_)
+            deficit = np.zeros((m, n_col))
+        rows = np.empty(m, np.int64)
+        j = 0
+        for i in range(n):
+            if now[i]:
+                rows[j] = i
+                _judge_cell(x, k, pool[i], mv, Lp, dseed, limits, threshold, torque, actuator, holds, fails,
+                            deficit, j)
+                j += 1
+        used += m
+        # Which cells hold, fail, or stay undecided (bad: failing, or undecided at the limit).
+        any_bad = False
+        measure = 0.0
+        first_bad, first_fail = -1, -1
+        undecided = np.zeros(m, np.bool_)
+        for j in range(m):
+            all_hold, any_fail, dsum = True, False, 0.0
+            for c in columns:
+                all_hold = all_hold and holds[j, c]
+                any_fail = any_fail or fails[j, c]
+                dsum = dsum + deficit[j, c]
+            small = _size(pool[rows[j]]) <= min_cell * (1 + 1e-9)
+            bad = any_fail or ((not all_hold) and (small or used > max_cells))
+            if bad:
+                measure = measure + _share(pool[rows[j]], grid, m_max, p_max) * dsum
+                if not any_bad:
+                    first_bad = j
+                any_bad = True
+                if any_fail and first_fail < 0:
+                    first_fail = j
+            undecided[j] = not all_hold
+        if any_bad:
+            r = first_fail if first_fail >= 0 else first_bad
+            c = pool[rows[r]]
+            for q in range(4):
+                out_cell[q] = c[q]
+            if first_fail >= 0:
+                out_col[0] = _first(columns, fails[r], True)
+                out_pose[0], out_pose[1] = 0.5 * (c[0] + c[1]), 0.5 * (c[2] + c[3])
+                return FAILS, used, measure
+            out_col[0] = _first(columns, holds[r], False)
+            # An undecided cell at the finest size: a proven violation at its centre?
+            c = pool[rows[first_bad]]
+            centre[0] = centre[1] = 0.5 * (c[0] + c[1])
+            centre[2] = centre[3] = 0.5 * (c[2] + c[3])
+            _judge_cell(x, k, centre, mv, Lp, dseed, limits, threshold, torque, actuator, holds, fails, deficit, 0)
+            for c_ in columns:
+                if fails[0, c_]:
+                    out_col[1] = c_
+                    out_pose[0], out_pose[1] = centre[0], centre[2]
+                    break
+            return UNDECIDED, used, measure
+        # The next pool: the undecided cells' children, then the cells that waited.
+        n_kids = 0
+        for j in range(m):
+            if undecided[j]:
+                n_kids += 4 if grid else 2
+        nxt = np.empty((n_kids + n - m, 4))
+        at = 0
+        for j in range(m):
+            if undecided[j]:
+                at = _put_kids(pool[rows[j]], grid, nxt, at)
+        for i in range(n):
+            if not now[i]:
+                for q in range(4):
+                    nxt[at, q] = pool[i, q]
+                at += 1
+        pool, n = nxt, at
+    return NONE, used, 0.0
+
+
+@njit(**OPTS)
+def _first(columns, flags, want):
+    """The first column (in ``columns`` order) whose flag is ``want``; -1 if none."""
+    for c in columns:
+        if flags[c] == want:
+            return c
+    return -1
+
+
+@njit(parallel=True, **OPTS)
+def _bisect_all(designs, consts, lps, todo, start, mv, dseed, limits, threshold, torque, actuator, columns, grid,
+                m_max, p_max, min_cell, max_cells, per_round, kind, used, measure, cell, pose, col):
+    for t in prange(len(todo)):
+        d = todo[t]
+        kind[t], used[t], measure[t] = _design(
+            designs[d], consts[d], lps[d], start, mv, dseed, limits, threshold, torque, actuator, columns, grid,
+            m_max, p_max, min_cell, max_cells, per_round, cell[t], pose[t], col[t])
+
+
+def bisect(designs, Lp, model: ModelConstants, options, todo, start, min_cell_deg: float, max_cells: int,
+           per_round: int):
+    """Every design ``todo`` bisected from the cells ``start`` (see :func:`.check._bisect`).
+
+    Returns per design of ``todo``: the kind of its outcome (NONE: certified; FAILS; UNDECIDED:
+    undecided at the finest size or beyond ``max_cells``), the cells enclosed, the failing
+    cells' measure, the reported cell (4,) and pose (2,) in degrees (NaN where none), and the
+    names of the constraint reported (failing, or the first undecided) and, for UNDECIDED, of
+    the first one that fails at the cell's centre ("" if none).
+    """
+    names, columns, threshold, torque, actuator = judged(options)
+    designs, Lp = np.ascontiguousarray(designs, dtype=float), np.ascontiguousarray(Lp, dtype=float)
+    todo = np.ascontiguousarray(todo, dtype=np.int64)
+    m = len(todo)
+    kind, used, measure = np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m)
+    cell, pose, col = np.full((m, 4), np.nan), np.full((m, 2), np.nan), np.full((m, 2), -1, np.int64)
+    m_max, p_max = model.closed_pose_deg
+    _bisect_all(designs, constants_of_rows(designs, model, todo), Lp, todo, np.ascontiguousarray(start, dtype=float),
+                model_vector(model), _seed_partials(model), np.array([*model.c1_limits, *model.c2_limits], dtype=float),
+                float(threshold), torque, actuator, np.asarray(columns, dtype=np.int64), model.sweep_mode == "grid",
+                float(m_max), float(p_max), float(min_cell_deg), int(max_cells), int(per_round),
+                kind, used, measure, cell, pose, col)
+    name = np.array([""] + list(STATUS), dtype=object)
+    return kind, used, measure, cell, pose, name[col[:, 0] + 1], name[col[:, 1] + 1]
