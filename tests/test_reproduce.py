@@ -271,3 +271,44 @@ def test_cli_bad_input_is_one_line_exit_2(argv, message, capsys, tmp_path):
     assert main(argv + (["--out", str(tmp_path)] if argv[0] == "reproduce" else [])) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and err.count("\n") == 0
+
+
+WARM_STUDY = """
+[study]
+name = "warmtest"
+seed = 3
+
+[defaults]
+pop_size = 12
+n_gen = 3
+
+[[experiments]]
+key = "e1"
+title = "six"
+space = "experiment1"
+analysis = "methods"
+formulations = ["paper", "certified"]
+groups = [
+  { name = "GA", algorithm = "ga", runs = 2 },
+]
+"""
+
+
+def test_the_certified_kernels_are_warmed_before_the_first_certified_run_and_only_then(tmp_path, monkeypatch):
+    """No certified run's time includes compiling the certified check; a paper run does not pay for it."""
+    import tomllib
+
+    import uhex.certify
+    from uhex.study import reproduce as rep
+
+    events = []
+    monkeypatch.setattr(rep, "_warm", set())
+    monkeypatch.setattr(uhex.certify, "warm_up", lambda model=None: events.append("warm certified"))
+    real_execute = rep.execute
+    monkeypatch.setattr(rep, "execute", lambda run, *a, **k: (events.append(run.formulation),
+                                                               real_execute(run, *a, **k))[1])
+    reproduce(study_from_dict(tomllib.loads(WARM_STUDY)), out_dir=tmp_path, report=False)
+    assert events.count("warm certified") == 1
+    first_certified = events.index("certified")
+    assert events.index("warm certified") == first_certified - 1
+    assert events[:first_certified - 1] and set(events[:first_certified - 1]) == {"paper"}

@@ -5,9 +5,9 @@ cells (method, guarantee and tolerance: ``docs/certified.md``); :mod:`.transmiss
 the transmission angles (sampled, and certified lower bounds); :mod:`.windows` derives slider
 windows and a transmission threshold from the published designs' continuous motion.
 """
-from .check import MIN_CELL_DEG, CertifiedResult, certify
+from .check import MIN_CELL_DEG, CertifiedResult, certify, warm_up
 from .constraints import Options
 from .transmission import certified_min_transmission, min_transmission, transmission_angles
 
 __all__ = ["MIN_CELL_DEG", "Options", "CertifiedResult", "certify", "certified_min_transmission", "min_transmission",
-           "transmission_angles"]
+           "transmission_angles", "warm_up"]

@@ -54,7 +54,7 @@ class CertifiedResult:
     proven: np.ndarray               # the failure is proven (sampled or interval), not only undecided
     cell: np.ndarray                 # (N, 4) degrees: the failing or undecided cell (NaN if none)
     pose: np.ndarray                 # (N, 2) degrees: a pose that violates (NaN if none is known)
-    cells: np.ndarray                # cells enclosed per design (0: the sampled check decided)
+    cells: np.ndarray                # cells enclosed per design (0 where a sampled pose of the kernel fails)
 
     def finger(self, f: int, n_fingers: int) -> "CertifiedResult":
         """Finger ``f``'s rows of a result over (design, finger) pairs (``certify(fingers=…)``)."""
@@ -157,6 +157,21 @@ def certify(designs, model: ModelConstants | None = None, options: Options = Opt
         # the others can fail the sampled μ; where one does, that sampled pose is its verdict.
         _sampled_transmission(designs, todo[~res.certified[todo]], model, options, res, lengths)
     return res
+
+
+def warm_up(model: ModelConstants | None = None) -> float:
+    """Compile (or load from numba's cache) the certified check's kernels now; seconds it took.
+
+    As :func:`uhex.backend.warm_up` for the sampled kernel: call it before timing a certified
+    run (the kernels' types do not depend on the options, so one call compiles them all).
+    """
+    import time
+
+    from ..model.design import published_designs
+
+    t0 = time.perf_counter()
+    certify(published_designs(), model, Options(mu_min_deg=1.0, ratio_on="direction"))
+    return time.perf_counter() - t0
 
 
 def _bisect_compiled(designs, Lp, todo, model, options, res, min_cell_deg, initial_cell_deg, max_cells,

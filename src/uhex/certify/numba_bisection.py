@@ -15,7 +15,8 @@ import numpy as np
 from numba import njit, prange
 
 from ..model.constants import ModelConstants
-from .numba_enclosure import OPTS, STATUS, _judge_cell, _seed_partials, constants_of_rows, judged, model_vector
+from .numba_enclosure import (OPTS, STATUS, _judge_cell, _seed_partials, constants_of_rows, judged, model_vector,
+                              window_limits)
 
 #: What :func:`bisect_designs` reports of a design's failure: its kind (NONE: certified).
 NONE, FAILS, UNDECIDED = 0, 1, 2
@@ -191,7 +192,7 @@ def bisect(designs, Lp, model: ModelConstants, options, todo, start, min_cell_de
     names of the constraint reported (failing, or the first undecided) and, for UNDECIDED, of
     the first one that fails at the cell's centre ("" if none).
     """
-    names, columns, threshold, torque, actuator = judged(options)
+    _, columns, threshold, torque, actuator = judged(options)
     designs, Lp = np.ascontiguousarray(designs, dtype=float), np.ascontiguousarray(Lp, dtype=float)
     todo = np.ascontiguousarray(todo, dtype=np.int64)
     m = len(todo)
@@ -199,7 +200,7 @@ def bisect(designs, Lp, model: ModelConstants, options, todo, start, min_cell_de
     cell, pose, col = np.full((m, 4), np.nan), np.full((m, 2), np.nan), np.full((m, 2), -1, np.int64)
     m_max, p_max = model.closed_pose_deg
     _bisect_all(designs, constants_of_rows(designs, model, todo), Lp, todo, np.ascontiguousarray(start, dtype=float),
-                model_vector(model), _seed_partials(model), np.array([*model.c1_limits, *model.c2_limits], dtype=float),
+                model_vector(model), _seed_partials(model), window_limits(model),
                 float(threshold), torque, actuator, np.asarray(columns, dtype=np.int64), model.sweep_mode == "grid",
                 float(m_max), float(p_max), float(min_cell_deg), int(max_cells), int(per_round),
                 kind, used, measure, cell, pose, col)

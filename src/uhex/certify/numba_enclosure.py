@@ -13,7 +13,9 @@ bisection calls, decides each constraint on the cell inside the compiled loop fr
 forms that decide it (values of the closures and windows, two partials for the ratio), as
 :func:`.constraints.constraint_status` does on :func:`enclose`'s forms, bit for bit.  The
 design's pose-independent duals (BK², ρ², the rotation-scaling A, …) are computed once per
-design (:func:`design_constants`), not at every cell.
+design (:func:`design_constants`), not at every cell; a product with one of them
+(:func:`cmul`) skips the products with its zero coefficients, which add exact zeros.
+:mod:`.numba_bisection` runs the bisection itself on :func:`_judge_cell`.
 
 A form is a tuple (c0, c_m, c_p, c_mm, c_mp, c_pp, e); a Taylor dual a 3-tuple of forms (the
 value, then the partial along each of the two seeds of :func:`.enclosure.seed_directions`).
@@ -537,11 +539,16 @@ def cell_status(designs, consts, Lp, owner, cells, model: ModelConstants, torque
     n = len(cells)
     holds, fails = np.zeros((n, len(STATUS)), bool), np.zeros((n, len(STATUS)), bool)
     deficit = np.zeros((n, len(STATUS)))
-    limits = np.array([*model.c1_limits, *model.c2_limits], dtype=float)
     _judge_cells(designs, consts, np.ascontiguousarray(owner, dtype=np.int64), np.ascontiguousarray(cells, dtype=float),
-                 model_vector(model), Lp, _seed_partials(model), limits, float(threshold), bool(torque), bool(actuator),
+                 model_vector(model), Lp, _seed_partials(model), window_limits(model), float(threshold), bool(torque),
+                 bool(actuator),
                  holds, fails, deficit)
     return holds, fails, deficit
+
+
+def window_limits(model: ModelConstants) -> np.ndarray:
+    """The slider windows (c1 lo, c1 hi, c2 lo, c2 hi) as :func:`_judge_cell` reads them."""
+    return np.array([*model.c1_limits, *model.c2_limits], dtype=float)
 
 
 def judged(options):

@@ -10,7 +10,9 @@ runs, so an interrupted brute-force run resumes part-way.  One process at a time
 store (:mod:`uhex.study.lock`); a second one is refused before it does anything.
 
 The compiled kernel is warmed up (:func:`uhex.backend.warm_up`) before the first timed run,
-in this process and in every worker process, so no run's time includes compilation.
+in this process and in every worker process, and the certified check's kernels
+(:func:`uhex.certify.warm_up`) before the first certified run, so no run's time includes
+compilation.
 """
 from __future__ import annotations
 
@@ -73,22 +75,35 @@ def execute(run: PlannedRun, model: ModelConstants, runner: Runner | None = None
                   **settings)
 
 
-_warm = False
+_warm: set[str] = set()   # the kernels this process has compiled or loaded: "sampled", "certified"
 
 
-def _warm_up(model: ModelConstants) -> None:
-    """Compile (or load) the kernel once per process, outside every timed run."""
-    global _warm
-    if not _warm:
+def _warm_up(model: ModelConstants, certified: bool = False) -> None:
+    """Compile (or load) the sampled kernel, and with ``certified`` the certified check's, once
+    per process, outside every timed run."""
+    if "sampled" not in _warm:
         from ..backend import warm_up
 
         warm_up(model)
-        _warm = True
+        _warm.add("sampled")
+    if certified and "certified" not in _warm:
+        from ..backend import resolve_backend
+        from ..certify import warm_up as warm_up_certified
+
+        if resolve_backend() == "numba":
+            warm_up_certified(model)
+        _warm.add("certified")
+
+
+def _is_certified(formulation: str) -> bool:
+    from ..problem.formulation import load_formulation
+
+    return load_formulation(formulation).certified
 
 
 def _execute_in_worker(run: PlannedRun, model: ModelConstants) -> dict:
     """Process-pool entry point (the default runner)."""
-    _warm_up(model)
+    _warm_up(model, _is_certified(run.formulation))
     return execute(run, model).to_dict()
 
 
@@ -258,8 +273,6 @@ def reproduce(study: Study, *, out_dir: str | Path = "uhex-results", db: str | P
 def _run_serial(s: _Session, todo: list[PlannedRun]) -> None:
     """The runs in ``todo``, in order, in this process (brute force with ``s.workers`` processes)."""
     ck_dir = s.out_dir / "checkpoints"
-    if todo and s.runner is None:
-        _warm_up(s.model)
     for exp in s.study.experiments:
         pending = [r for r in todo if r.experiment == exp.key]
         if not pending:
@@ -270,6 +283,8 @@ def _run_serial(s: _Session, todo: list[PlannedRun]) -> None:
             if run.algorithm == "bruteforce":
                 ck_dir.mkdir(exist_ok=True)
                 ck = checkpoint_path(ck_dir, s.study.name, run)
+            if s.runner is None:
+                _warm_up(s.model, _is_certified(run.formulation))
             callback = s.progress.run_started(run)
             result = execute(run, s.model, s.runner, progress=callback, workers=s.workers, checkpoint=ck)
             s.keep(run, result)
@@ -288,7 +303,7 @@ def _run_job(s: _Session, run: PlannedRun) -> Job:
 
 def _run_unit_in_worker(section, unit, model) -> dict:
     """Process-pool (or Dask) entry point for a study section's unit."""
-    _warm_up(model)
+    _warm_up(model, _is_certified(unit.definition["formulation"]))
     return run_unit(section, unit, model)
 
 
@@ -318,8 +333,6 @@ def _keep_unit(s: _Session, section, unit, result: dict) -> None:
 
 def _run_here(s: _Session, jobs: list[Job]) -> None:
     """``jobs`` in order, in this process (the sections' units without ``--workers`` or ``--dask``)."""
-    if jobs and s.runner is None:
-        _warm_up(s.model)
     for key in dict.fromkeys(j.key for j in jobs):
         s.progress.message(f"  section {key}: {sum(j.key == key for j in jobs)} runs to run")
         for job in (j for j in jobs if j.key == key):
