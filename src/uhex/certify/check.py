@@ -163,12 +163,15 @@ def warm_up(model: ModelConstants | None = None) -> float:
     """Compile (or load from numba's cache) the certified check's kernels now; seconds it took.
 
     As :func:`uhex.backend.warm_up` for the sampled kernel: call it before timing a certified
-    run (the kernels' types do not depend on the options, so one call compiles them all).
+    run (the kernels' types do not depend on the options, so one call compiles them all);
+    0 unless the numba backend is in force (the numpy path compiles nothing).
     """
     import time
 
     from ..model.design import published_designs
 
+    if resolve_backend() != "numba":
+        return 0.0
     t0 = time.perf_counter()
     certify(published_designs(), model, Options(mu_min_deg=1.0, ratio_on="direction"))
     return time.perf_counter() - t0

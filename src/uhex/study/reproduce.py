@@ -78,32 +78,26 @@ def execute(run: PlannedRun, model: ModelConstants, runner: Runner | None = None
 _warm: set[str] = set()   # the kernels this process has compiled or loaded: "sampled", "certified"
 
 
-def _warm_up(model: ModelConstants, certified: bool = False) -> None:
-    """Compile (or load) the sampled kernel, and with ``certified`` the certified check's, once
-    per process, outside every timed run."""
+def _warm_up(model: ModelConstants, formulation: str | None = None) -> None:
+    """Compile (or load) the sampled kernel, and for a certified ``formulation`` the certified
+    check's kernels, once per process, outside every timed run."""
     if "sampled" not in _warm:
         from ..backend import warm_up
 
         warm_up(model)
         _warm.add("sampled")
-    if certified and "certified" not in _warm:
-        from ..backend import resolve_backend
+    if formulation is not None and "certified" not in _warm:
         from ..certify import warm_up as warm_up_certified
+        from ..problem.formulation import load_formulation
 
-        if resolve_backend() == "numba":
+        if load_formulation(formulation).certified:
             warm_up_certified(model)
-        _warm.add("certified")
-
-
-def _is_certified(formulation: str) -> bool:
-    from ..problem.formulation import load_formulation
-
-    return load_formulation(formulation).certified
+            _warm.add("certified")
 
 
 def _execute_in_worker(run: PlannedRun, model: ModelConstants) -> dict:
     """Process-pool entry point (the default runner)."""
-    _warm_up(model, _is_certified(run.formulation))
+    _warm_up(model, run.formulation)
     return execute(run, model).to_dict()
 
 
@@ -284,7 +278,7 @@ def _run_serial(s: _Session, todo: list[PlannedRun]) -> None:
                 ck_dir.mkdir(exist_ok=True)
                 ck = checkpoint_path(ck_dir, s.study.name, run)
             if s.runner is None:
-                _warm_up(s.model, _is_certified(run.formulation))
+                _warm_up(s.model, run.formulation)
             callback = s.progress.run_started(run)
             result = execute(run, s.model, s.runner, progress=callback, workers=s.workers, checkpoint=ck)
             s.keep(run, result)
@@ -303,7 +297,7 @@ def _run_job(s: _Session, run: PlannedRun) -> Job:
 
 def _run_unit_in_worker(section, unit, model) -> dict:
     """Process-pool (or Dask) entry point for a study section's unit."""
-    _warm_up(model, _is_certified(unit.definition["formulation"]))
+    _warm_up(model, unit.definition["formulation"])
     return run_unit(section, unit, model)
 
 
