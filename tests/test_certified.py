@@ -308,3 +308,27 @@ def test_the_compiled_bisection_is_the_loop_of_rounds_field_by_field(monkeypatch
     tried = compiled.sampled_feasible
     assert compiled.certified.any() and (tried & ~compiled.certified).any()
     assert compiled.cells[tried].min() > 0
+
+
+def test_the_product_by_a_constant_dual_is_the_general_product_bit_for_bit():
+    """cmul skips only products with the constant's zero coefficients: the same bits as mul."""
+    pytest.importorskip("numba")
+    from numba import njit
+
+    from uhex.certify.numba_enclosure import cmul, mul
+
+    @njit
+    def both(c, e, w):
+        a = ((c, 0.0, 0.0, 0.0, 0.0, 0.0, e), (0.0,) * 7, (0.0,) * 7)
+        b = ((w[0], w[1], w[2], w[3], w[4], w[5], abs(w[6])), (w[7], w[8], w[9], w[10], w[11], w[12], abs(w[13])),
+             (w[14], w[15], w[16], w[17], w[18], w[19], abs(w[20])))
+        return cmul(a, b), mul(a, b)
+
+    rng = np.random.default_rng(21)
+    for i in range(2000):
+        scale = 10.0 ** rng.integers(-8, 8, 21)
+        w = rng.normal(size=21) * scale
+        if i % 10 == 0:
+            w[rng.integers(0, 21)] = np.nan if i % 20 == 0 else np.inf
+        got, want = both(float(rng.normal() * 10.0 ** rng.integers(-4, 4)), float(abs(rng.normal()) * 1e-12), w)
+        assert np.array_equal(np.array(got), np.array(want), equal_nan=True), i
