@@ -36,16 +36,6 @@ def _share(c, grid, m_max, p_max):
 
 
 @njit(**OPTS)
-def _grow(a, n):
-    """``a`` with room for at least ``n`` rows (its first rows kept)."""
-    if n <= a.shape[0]:
-        return a
-    b = np.empty((max(n, 2 * a.shape[0]), a.shape[1]))
-    b[:a.shape[0]] = a
-    return b
-
-
-@njit(**OPTS)
 def _put_kids(c, grid, out, at):
     """The children of cell c into out[at:], as :func:`.cells.split`; returns the next free row."""
     a, b, lo, hi = c[0], c[1], c[2], c[3]
@@ -81,14 +71,10 @@ def _design(x, k, Lp, start, mv, dseed, limits, threshold, torque, actuator, col
         for i in range(n):
             sizes[i] = _size(pool[i])
         order = np.argsort(sizes, kind="mergesort")
-        quota = max(per_round, (n + 1) // 2)
+        m = min(max(per_round, (n + 1) // 2), n)
         now = np.zeros(n, np.bool_)
-        for r in range(min(quota, n)):
+        for r in range(m):
             now[order[r]] = True
-        m = 0
-        for i in range(n):
-            if now[i]:
-                m += 1
         if holds.shape[0] < m:
             holds = np.zeros((m, n_col), np.bool_)
             fails = np.zeros((m, n_col), np.bool_)
