@@ -190,8 +190,9 @@ def _bisect_compiled(designs, Lp, todo, model, options, res, min_cell_deg, initi
     rows = todo[failed]
     res.violation[rows] = np.maximum(MIN_VIOLATION, measure[failed])
     res.cell[rows], res.failing[rows] = cell[failed], name[failed]
-    proven = (kind == FAILS) | ((kind == UNDECIDED) & (at_centre != ""))
-    res.failing[todo[(kind == UNDECIDED) & proven]] = at_centre[(kind == UNDECIDED) & proven]
+    at_a_centre = (kind == UNDECIDED) & (at_centre != "")   # undecided, but failing at the cell's centre
+    res.failing[todo[at_a_centre]] = at_centre[at_a_centre]
+    proven = (kind == FAILS) | at_a_centre
     res.proven[todo[proven]] = True
     res.pose[todo[proven]] = pose[proven]
 

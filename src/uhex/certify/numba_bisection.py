@@ -18,7 +18,7 @@ from ..model.constants import ModelConstants
 from .numba_enclosure import (OPTS, STATUS, _judge_cell, _seed_partials, constants_of_rows, judged, model_vector,
                               window_limits)
 
-#: What :func:`bisect_designs` reports of a design's failure: its kind (NONE: certified).
+#: The kind of a design's outcome in :func:`bisect` (NONE: certified).
 NONE, FAILS, UNDECIDED = 0, 1, 2
 
 
@@ -32,7 +32,12 @@ def _share(c, grid, m_max, p_max):
     """As :func:`.cells.cell_area_fraction`."""
     if grid:
         return (c[1] - c[0]) * (c[3] - c[2]) / (m_max * p_max)
-    return max(c[1] - c[0], c[3] - c[2]) / max(m_max, p_max)
+    return _size(c) / max(m_max, p_max)
+
+
+@njit(**OPTS)
+def _put(out, row, a, b, lo, hi):
+    out[row, 0], out[row, 1], out[row, 2], out[row, 3] = a, b, lo, hi
 
 
 @njit(**OPTS)
@@ -40,17 +45,15 @@ def _put_kids(c, grid, out, at):
     """The children of cell c into out[at:], as :func:`.cells.split`; returns the next free row."""
     a, b, lo, hi = c[0], c[1], c[2], c[3]
     m_mid, p_mid = 0.5 * (a + b), 0.5 * (lo + hi)
-    if grid:
-        kids = ((a, m_mid, lo, p_mid), (m_mid, b, lo, p_mid), (a, m_mid, p_mid, hi), (m_mid, b, p_mid, hi))
-        for k in range(4):
-            for j in range(4):
-                out[at + k, j] = kids[k][j]
-        return at + 4
-    kids2 = ((a, m_mid, lo, p_mid), (m_mid, b, p_mid, hi))
-    for k in range(2):
-        for j in range(4):
-            out[at + k, j] = kids2[k][j]
-    return at + 2
+    if not grid:
+        _put(out, at, a, m_mid, lo, p_mid)
+        _put(out, at + 1, m_mid, b, p_mid, hi)
+        return at + 2
+    _put(out, at, a, m_mid, lo, p_mid)
+    _put(out, at + 1, m_mid, b, lo, p_mid)
+    _put(out, at + 2, a, m_mid, p_mid, hi)
+    _put(out, at + 3, m_mid, b, p_mid, hi)
+    return at + 4
 
 
 @njit(**OPTS)

@@ -86,13 +86,19 @@ def _warm_up(model: ModelConstants, formulation: str | None = None) -> None:
 
         warm_up(model)
         _warm.add("sampled")
-    if formulation is not None and "certified" not in _warm:
+    if formulation is not None and "certified" not in _warm and _is_certified(formulation):
         from ..certify import warm_up as warm_up_certified
-        from ..problem.formulation import load_formulation
 
-        if load_formulation(formulation).certified:
-            warm_up_certified(model)
-            _warm.add("certified")
+        warm_up_certified(model)
+        _warm.add("certified")
+
+
+@functools.lru_cache(maxsize=None)
+def _is_certified(formulation: str) -> bool:
+    """Whether the formulation ``formulation`` (a name or FILE:NAME) is a certified one (read once)."""
+    from ..problem.formulation import load_formulation
+
+    return load_formulation(formulation).certified
 
 
 def _execute_in_worker(run: PlannedRun, model: ModelConstants) -> dict:
