@@ -15,7 +15,8 @@ import numpy as np
 
 from ..model.constants import ModelConstants
 
-#: Starting cell size (degrees): the paper's sweep step.
+#: Default starting cell size (degrees): the paper's sweep step (the certificate itself
+#: starts finer, :data:`uhex.certify.check.FIRST_CELL_DEG`).
 INITIAL_CELL_DEG = 10.0
 
 

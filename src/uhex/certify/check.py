@@ -25,12 +25,17 @@ import numpy as np
 from ..backend import evaluate, evaluate_fingers, resolve_backend
 from ..model.constants import ModelConstants, load_model
 from ..model.sweep import sweep_poses
-from .cells import INITIAL_CELL_DEG, cell_area_fraction, cell_size, centres, domain_cells, split
+from .cells import cell_area_fraction, cell_size, centres, domain_cells, split
 from .constraints import ORDER, Options, constraint_status
 from .enclosure import enclose, row_lengths
 
 #: Default finest cell (degrees): a cell still undecided at this size counts as failing.
 MIN_CELL_DEG = 0.01
+#: The first cover's largest cell (degrees; 12 × 13 cells in grid mode).  Over a 10° cell
+#: the torque ratio's enclosure of a GA design is undecided on about half the cells (its
+#: remainder is third order, docs/certified.md), so most of them split into four; from
+#: 6.5–10° this size needs the fewest cells per run (measured, docs/certified.md).
+FIRST_CELL_DEG = 7.0
 #: Cells a design may use before it counts as undecided (bounds the work per design).
 MAX_CELLS = 200_000
 #: Smallest violation of a sampled-feasible design that is not certified.
@@ -112,7 +117,7 @@ def cell_judge(designs, Lp, model, options: Options, rows=None):
 
 
 def certify(designs, model: ModelConstants | None = None, options: Options = Options(), *,
-            min_cell_deg: float = MIN_CELL_DEG, initial_cell_deg: float = INITIAL_CELL_DEG,
+            min_cell_deg: float = MIN_CELL_DEG, initial_cell_deg: float = FIRST_CELL_DEG,
             max_cells: int = MAX_CELLS, fingers=None, sampled=None) -> CertifiedResult:
     """Certify designs (N, 9) over the model's continuous pose domain (see module docstring).
 
