@@ -1,4 +1,5 @@
-"""Shared test helper: a progress callback that interrupts a brute force like Ctrl-C."""
+"""Shared test helpers: interrupting runs like Ctrl-C (a progress callback; a child process)."""
+import signal
 
 
 class StopAfter:
@@ -11,3 +12,12 @@ class StopAfter:
         self.calls += 1
         if self.calls > self.n:
             raise KeyboardInterrupt
+
+
+def ctrl_c_reaches_the_child() -> None:
+    """``preexec_fn`` of a child the test will send SIGINT, as a terminal's Ctrl-C would.
+
+    A shell that starts the suite in the background (``cmd &``) leaves SIGINT ignored, and a
+    child that inherits that rightly ignores Ctrl-C; the test is about a foreground run.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

@@ -20,7 +20,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from interrupt import StopAfter
+from interrupt import StopAfter, ctrl_c_reaches_the_child
 from uhex.errors import UhexError
 from uhex.model import evaluate_numpy, load_model
 from uhex import evaluate
@@ -346,7 +346,7 @@ def test_cli_kill_minus_9_then_resume(tmp_path, ref7):
 def test_cli_ctrl_c_then_resume(tmp_path, ref7, workers):
     ck = tmp_path / "bf.json"
     proc = subprocess.Popen(_cli_cmd(ck, "--workers", workers), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, preexec_fn=ctrl_c_reaches_the_child)
     try:
         doc = _wait_for_progress(proc, ck)
         proc.send_signal(signal.SIGINT)

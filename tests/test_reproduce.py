@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from interrupt import ctrl_c_reaches_the_child
 from test_store import fake_result
 from uhex.cli.main import main
 from uhex.errors import UhexError
@@ -161,7 +162,8 @@ def test_changed_definition_under_the_same_name_is_refused(tmp_path):
 
 def _interrupt(cmd, db: Path, sig: int, rng: random.Random, after_runs: int, max_delay: float, env) -> str:
     """Start ``cmd``, wait until it stored ``after_runs`` runs, then send ``sig`` after a random delay."""
-    p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                         preexec_fn=ctrl_c_reaches_the_child)
     try:
         t0 = time.monotonic()
         while _count(db) < after_runs and p.poll() is None and time.monotonic() - t0 < 120:
@@ -216,7 +218,8 @@ def test_sigint_exits_130_and_keeps_the_store(tmp_path):
     study_file.write_text(SMALL_STUDY)
     out = tmp_path / "out"
     p = subprocess.Popen(_cli("reproduce", "--study", str(study_file), "--out", str(out), "--no-progress"),
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=ctrl_c_reaches_the_child)
     t0 = time.monotonic()
     while _count(out / "results.sqlite") < 2 and p.poll() is None and time.monotonic() - t0 < 120:
         time.sleep(0.01)

@@ -31,10 +31,10 @@ from .enclosure import enclose, row_lengths
 
 #: Default finest cell (degrees): a cell still undecided at this size counts as failing.
 MIN_CELL_DEG = 0.01
-#: The first cover's largest cell (degrees; 12 × 13 cells in grid mode).  Over a 10° cell
-#: the torque ratio's enclosure of a GA design is undecided on about half the cells (its
-#: remainder is third order, docs/certified.md), so most of them split into four; from
-#: 6.5–10° this size needs the fewest cells per run (measured, docs/certified.md).
+#: The first cover's largest cell (degrees; 12 × 13 cells over the shipped 80° × 90° grid
+#: domain).  Over a 10° cell the torque ratio's enclosure of a GA design is undecided on
+#: about half the cells (its remainder is third order), so most of them split into four;
+#: of 6–10°, this size needs the fewest cells per run (docs/certified.md, "The first cover").
 FIRST_CELL_DEG = 7.0
 #: Cells a design may use before it counts as undecided (bounds the work per design).
 MAX_CELLS = 200_000
