@@ -8,6 +8,7 @@ from certified_designs import ARTEFACT_1154, candidates
 from uhex import evaluate
 from uhex.certify import Options, certify
 from uhex.certify.cells import domain_cells, split
+from uhex.certify.check import FIRST_CELL_DEG
 from uhex.certify.enclosure import enclose
 from uhex.certify.transmission import transmission_angles
 from uhex.certify.windows import continuous_windows
@@ -63,12 +64,12 @@ def test_enclosures_contain_the_construction_at_poses_inside_the_cell(size):
 
 
 def test_cells_cover_the_domain_and_children_cover_their_parent():
-    cells = domain_cells(MODEL)
+    cells = domain_cells(MODEL, FIRST_CELL_DEG)
     area = np.sum((cells[:, 1] - cells[:, 0]) * (cells[:, 3] - cells[:, 2]))
     assert area == pytest.approx(80 * 90)
     kids, k = split(cells, "grid")
     assert k == 4 and np.sum((kids[:, 1] - kids[:, 0]) * (kids[:, 3] - kids[:, 2])) == pytest.approx(area)
-    path = domain_cells(MODEL.replace(sweep_mode="path"))
+    path = domain_cells(MODEL.replace(sweep_mode="path"), FIRST_CELL_DEG)
     assert path[0, [0, 2]].tolist() == [0, 0] and path[-1, [1, 3]].tolist() == [80, 90]
     assert np.allclose(path[1:, [0, 2]], path[:-1, [1, 3]])
 

@@ -16,9 +16,13 @@ from typing import Callable
 import numpy as np
 
 from ..model.constants import ModelConstants
-from .cells import INITIAL_CELL_DEG, cell_size, centres, domain_cells, split
+from .cells import cell_size, centres, domain_cells, split
 from .check import BATCH, MAX_CELLS, encloser
 
+#: The first cover's largest cell (degrees): the paper's sweep step.  The certificate starts
+#: finer (:data:`.check.FIRST_CELL_DEG`); the bounds keep 10°, with which the certified
+#: formulation's stored windows and μ_min were derived.
+INITIAL_CELL_DEG = 10.0
 #: f over each cell from the enclosures of the construction: (lo, hi, slope_MCP, slope_PIP)
 #: arrays — the enclosure and the signs of f's linear part along q_MCP and q_PIP.
 Quantity = Callable[[dict], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]

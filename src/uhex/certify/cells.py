@@ -15,12 +15,7 @@ import numpy as np
 
 from ..model.constants import ModelConstants
 
-#: Default starting cell size (degrees): the paper's sweep step (the certificate itself
-#: starts finer, :data:`uhex.certify.check.FIRST_CELL_DEG`).
-INITIAL_CELL_DEG = 10.0
-
-
-def domain_cells(model: ModelConstants, initial_deg: float = INITIAL_CELL_DEG) -> np.ndarray:
+def domain_cells(model: ModelConstants, initial_deg: float) -> np.ndarray:
     """Cells covering the model's pose domain, none wider than ``initial_deg``."""
     m_max, p_max = model.closed_pose_deg
     if model.sweep_mode == "grid":
