@@ -4,16 +4,28 @@ Every helper is deterministic (seeded).  Designs are full 9-vectors (BC … EJ, 
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from pymoo.algorithms.soo.nonconvex.de import DE
 from pymoo.optimize import minimize
 
 from uhex import evaluate
+from uhex.model import load_model
 from uhex.optimisers.bbbc import BBBC
 from uhex.optimisers.ga import PaperGA
 from uhex.problem.problem import UHexProblem
 from uhex.problem.spaces import get_space
 
+#: The earlier calibration, made without a transmission requirement (``uhex calibrate --seed 0``
+#: before the shipped model's ``--min-transmission 16``; docs/calibration.md).  Issue 9's artefacts
+#: and its measured figures are of this model, so the tests that check them load it.
+EARLIER = Path(__file__).resolve().parents[1] / "src" / "uhex" / "model" / "data" / "earlier"
+EARLIER_MODEL_FILE = str(EARLIER / "uhex-mu0.toml")
+EARLIER_FORMULATIONS = str(EARLIER / "uhex-mu0-formulations.toml")
+EARLIER_MODEL = load_model(EARLIER_MODEL_FILE)
+
+#: Sampled-feasible on the earlier model at 1,154 N·mm; its |τ| comes from μ_G = 0.8° at the closed pose.
 ARTEFACT_1154 = {"BC": 44.76381919859862, "CD": 10.211116193245626, "DE": 28.861484750737457,
                  "EF": 50.313835354056735, "FG": 20.117439885355143, "GH": 66.18783568731111}
 

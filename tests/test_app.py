@@ -35,7 +35,7 @@ BRUTE = design_vector(PUBLISHED["brute_force"][0])
 #: Infeasible under paper: GH and BC at their lower bounds (the sliders leave their windows).
 INFEASIBLE = design_vector({**PUBLISHED["brute_force"][0], "GH": 64.0, "BC": 40.0})
 #: Sampled-feasible but not certified: μ_G drops below the certified μ_min at the open pose.
-NOT_CERTIFIED = design_vector({**PUBLISHED["brute_force"][0], "BC": 57.8})
+NOT_CERTIFIED = design_vector({**PUBLISHED["brute_force"][0], "BC": 57.0})
 
 
 def _cli_json(capsys, design, formulation) -> dict:

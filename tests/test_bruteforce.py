@@ -28,6 +28,7 @@ from uhex.optimisers import grid
 from uhex.optimisers.bruteforce import Partial, merge, run_bruteforce
 from uhex.optimisers.checkpoint import add_interval, open_checkpoint, remaining
 from uhex.optimisers.result import RunResult
+from uhex.problem.formulation import load_formulation
 from uhex.problem.spaces import get_space, make_space
 
 EXP1 = get_space("experiment1")
@@ -371,7 +372,7 @@ def _cli(capsys, *argv):
     return code, out, err
 
 
-def test_cli_json_contract(capsys, ref8):
+def test_cli_json_contract(capsys, ref8, model):
     code, out, err = _cli(capsys, "--step", "8", "--json", "--top-k", "4", "--workers", "2")
     assert code == 0, err
     d = json.loads(out)
@@ -379,8 +380,15 @@ def test_cli_json_contract(capsys, ref8):
                 "designs_per_s", "step", "grid_size", "range"):
         assert key in d
     assert d["range"] == [0, 5625] and d["grid_size"] == 5625 and d["step"] == 8
-    assert d["magnitude"] == ref8.magnitude and d["feasible_count"] == ref8.feasible_count
-    assert [t["index"] for t in d["top_k"]] == [t.index for t in ref8.top_k[:4]]
+    assert d["formulation"].startswith("certified")
+    sampled = d["sampled"]          # the sampled grid, as a direct run ranks it
+    assert sampled["magnitude"] == ref8.magnitude and d["feasible_count"] == ref8.feasible_count
+    assert [t["index"] for t in sampled["top_k"][:4]] == [t.index for t in ref8.top_k[:4]]
+    # The certified top list: the grid's sampled ranking, filtered by the certificate.
+    ranked = run_bruteforce(EXP1, model, step=8, top_k=200).top_k
+    ok = load_formulation("certified").evaluate(np.array([t.design for t in ranked]), model).feasible
+    assert [t["index"] for t in d["top_k"]] == [t.index for t, c in zip(ranked, ok) if c][:4]
+    assert d["magnitude"] == d["top_k"][0]["magnitude"] <= ref8.magnitude
     assert set(d["best_design"]) == {"BC", "CD", "DE", "EF", "FG", "GH", "BK", "CI", "EJ"}
 
 

@@ -286,35 +286,48 @@ def test_default_calibration_reproduces_the_shipped_model():
     np.testing.assert_allclose(m.c2_limits, shipped.c2_limits, rtol=1e-9)
 
 
-# --- the candidate model calibrated with a transmission requirement --------------------------
+# --- the shipped model's transmission requirement, and the earlier model without it ------------
 
-CANDIDATES = Path(__file__).resolve().parents[1] / "src" / "uhex" / "model" / "data" / "candidates"
+EARLIER = Path(__file__).resolve().parents[1] / "src" / "uhex" / "model" / "data" / "earlier"
 
 
-def test_candidate_model_keeps_its_transmission_and_the_published_magnitudes():
+def test_shipped_model_keeps_its_transmission_and_the_published_magnitudes():
     from uhex.problem.formulation import load_formulation
 
-    path = CANDIDATES / "uhex-mu16.toml"
-    m = load_model(path)
+    m = load_model()
     _assert_published_ok(m, rel=1e-9)
     rec = m.meta["calibration"]
     need = rec["min_transmission_deg"]
-    assert need == 16.0 and rec["min_transmission_angles"] == ["B", "J", "G"]
+    assert need == DEFAULT_TRANSMISSION.min_deg == 16.0 and rec["min_transmission_angles"] == ["B", "J", "G"]
     assert min(min(rec["published_min_transmission_deg"][a]) for a in "BJG") >= need
     lowest = stage1.certified_mu_min(m, Transmission(min_deg=need))  # independently of the record
     assert lowest >= need
-    forms = CANDIDATES / "uhex-mu16-formulations.toml"
-    for name in ("certified", "certified_torque"):
-        f = load_formulation(f"{forms}:{name}")
-        assert need <= f.mu_min_deg < lowest
-        v = f.evaluate(published_designs(), m)
-        assert v.feasible.all()
-        np.testing.assert_allclose(v.magnitude, TARGETS, rtol=1e-9)
+    f = load_formulation("certified")
+    assert need <= f.mu_min_deg < lowest and f.ratio_on == "torque"
+    v = f.evaluate(published_designs(), m)
+    assert v.feasible.all()
+    np.testing.assert_allclose(v.magnitude, TARGETS, rtol=1e-9)
+
+
+def test_earlier_model_certifies_the_published_designs_only_on_the_torque_direction():
+    """Calibrated without a transmission requirement, the earlier model puts the actuator at a dead
+    point (μ_A = 0) inside both published designs' motion: the strict ratio cannot certify them."""
+    from uhex.problem.formulation import load_formulation
+
+    m = load_model(EARLIER / "uhex-mu0.toml")
+    _assert_published_ok(m, rel=1e-9)
+    assert m.meta["calibration"].get("min_transmission_deg", 0.0) == 0.0
+    forms = EARLIER / "uhex-mu0-formulations.toml"
+    direction = load_formulation(f"{forms}:certified_direction").evaluate(published_designs(), m)
+    assert direction.feasible.all()
+    np.testing.assert_allclose(direction.magnitude, TARGETS, rtol=1e-9)
+    strict = load_formulation(f"{forms}:certified").evaluate(published_designs(), m)
+    assert not strict.feasible.any()
 
 
 @pytest.mark.slow
-def test_candidate_formulations_file_is_what_the_command_writes():
+def test_earlier_formulations_file_is_what_the_command_writes():
     from uhex.calibration.candidate import candidate_formulations
 
-    text = candidate_formulations(str(CANDIDATES / "uhex-mu16.toml"))
-    assert text == (CANDIDATES / "uhex-mu16-formulations.toml").read_text()
+    text = candidate_formulations(str(EARLIER / "uhex-mu0.toml"))
+    assert text == (EARLIER / "uhex-mu0-formulations.toml").read_text()

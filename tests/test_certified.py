@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from certified_designs import ARTEFACT_1154, candidates
+from certified_designs import ARTEFACT_1154, EARLIER_MODEL, candidates
 from uhex import evaluate
 from uhex.certify import Options, certify
 from uhex.certify.cells import domain_cells, split
@@ -76,11 +76,12 @@ def test_cells_cover_the_domain_and_children_cover_their_parent():
 
 @pytest.mark.parametrize("options", BOTH, ids=lambda o: o.ratio_on)
 def test_artefacts_are_rejected_with_a_pose_that_violates(options):
-    de = run_optimizer("de", "experiment2", seed=1)
+    """Issue 9's artefacts, on the earlier model where the sampled problem accepts them."""
+    de = run_optimizer("de", "experiment2", EARLIER_MODEL, seed=1)
     assert de.feasible and de.magnitude == pytest.approx(254.97, abs=0.01)
     artefacts = np.array([design_vector(ARTEFACT_1154), design_vector(de.best_design)])
-    assert evaluate(artefacts, MODEL).feasible.all()          # the sampled problem accepts both
-    wide = MODEL.replace(c1_limits=(-100.0, 100.0), c2_limits=(-100.0, 100.0))
+    assert evaluate(artefacts, EARLIER_MODEL).feasible.all()          # the sampled problem accepts both
+    wide = EARLIER_MODEL.replace(c1_limits=(-100.0, 100.0), c2_limits=(-100.0, 100.0))
     res = certify(artefacts, wide, options)
     assert not res.certified.any() and (res.violation > 0).all()
     assert set(res.failing) == {"torque_ratio"} and res.proven[1]
@@ -177,18 +178,23 @@ def test_designs_with_a_one_percent_margin_are_certified(options, ci_designs):
 
 def test_published_designs_are_certified_with_windows_over_a_fine_sample():
     """With windows that hold the published designs' motion (here: sampled at 0.25°, widened
-    by 0.01 mm), both are certified at their published magnitudes when the ratio is judged on
-    the torque direction; on the torques themselves they fail: the shipped geometry puts the
-    actuator at a dead point (μ_A = 0, τ = 0) inside the motion."""
+    by 0.01 mm), both are certified at their published magnitudes, the ratio judged on the
+    torques themselves or on their direction.  On the earlier model (calibrated without a
+    transmission requirement) the strict ratio fails them: it puts the actuator at a dead point
+    (μ_A = 0, τ = 0) inside the motion, which only the direction rule leaves to μ_A."""
     d = published_designs()
-    ev = evaluate(d, _dense(MODEL, 0.25))
-    model = MODEL.replace(c1_limits=(ev.c1_range[:, 0].min() - 0.01, ev.c1_range[:, 1].max() + 0.01),
-                          c2_limits=(ev.c2_range[:, 0].min() - 0.01, ev.c2_range[:, 1].max() + 0.01))
-    res = certify(d, model, Options(ratio_on="direction"))
-    assert res.certified.all()
-    assert res.magnitude.round(2).tolist() == [31.53, 56.86]
-    strict = certify(d, model)
-    assert not strict.certified.any() and set(strict.failing) == {"torque_ratio"}
+    for model, strict_certifies in ((MODEL, True), (EARLIER_MODEL, False)):
+        ev = evaluate(d, _dense(model, 0.25))
+        model = model.replace(c1_limits=(ev.c1_range[:, 0].min() - 0.01, ev.c1_range[:, 1].max() + 0.01),
+                              c2_limits=(ev.c2_range[:, 0].min() - 0.01, ev.c2_range[:, 1].max() + 0.01))
+        res = certify(d, model, Options(ratio_on="direction"))
+        assert res.certified.all()
+        assert res.magnitude.round(2).tolist() == [31.53, 56.86]
+        strict = certify(d, model)
+        if strict_certifies:
+            assert strict.certified.all() and strict.magnitude.round(2).tolist() == [31.53, 56.86]
+        else:
+            assert not strict.certified.any() and set(strict.failing) == {"torque_ratio"}
 
 
 @pytest.mark.slow

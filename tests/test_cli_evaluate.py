@@ -98,11 +98,11 @@ def test_unreadable_csv_and_bad_model(tmp_path, capsys):
     assert code == 2 and err.count("\n") == 1 and "model file" in err
 
 
-#: The 1,154 N·mm artefact of issue 9: feasible on the 10° sweep, not between its poses.
+#: The 1,154 N·mm artefact of issue 9: feasible on the earlier model's 10° sweep, not between its poses.
 ARTEFACT = ["BC=44.76381919859862", "CD=10.211116193245626", "DE=28.861484750737457",
             "EF=50.313835354056735", "FG=20.117439885355143", "GH=66.18783568731111"]
 #: A design whose closed pose does not close (no magnitude, no closed-pose torques).
-NOT_CLOSING = ["BC=58", "CD=10", "DE=15", "EF=51", "FG=20", "GH=64"]
+NOT_CLOSING = ["BC=58", "CD=10", "DE=15", "EF=51", "FG=20", "GH=100"]
 
 
 def strict_json(text):
@@ -133,15 +133,18 @@ def test_existing_json_keys_are_kept_and_the_recheck_added(capsys):
 
 
 def test_evaluate_shows_the_recheck_the_report_knows(capsys):
-    """The artefact passes on 10° and 5° and fails on 1°; table and JSON say so, as a direct evaluation does."""
+    """The artefact passes on 10° and 5° and fails on 1° (the earlier model, where issue 9 found it);
+    table and JSON say so, as a direct evaluation does."""
+    from certified_designs import EARLIER_MODEL_FILE
     from uhex import evaluate
     from uhex.cli.design_args import parse_design_tokens
     from uhex.model import design_vector, load_model
 
-    code, out, _ = run(capsys, "evaluate", "--design", *ARTEFACT, "--json", "--formulation", "paper")
+    earlier = ("--formulation", "paper", "--model", EARLIER_MODEL_FILE)
+    code, out, _ = run(capsys, "evaluate", "--design", *ARTEFACT, "--json", *earlier)
     assert code == 0
     d = strict_json(out)
-    x, model = design_vector(parse_design_tokens(ARTEFACT)), load_model()
+    x, model = design_vector(parse_design_tokens(ARTEFACT)), load_model(EARLIER_MODEL_FILE)
     assert d["feasible"] is True and d["magnitude"] > 1000
     for check in d["recheck"]:
         direct = evaluate(x, model.replace(sweep_step_deg=check["step_deg"]))
@@ -151,7 +154,7 @@ def test_evaluate_shows_the_recheck_the_report_knows(capsys):
     assert fine["first_failure"] in fine["failed"] and len(fine["first_failure_pose_deg"]) == 2
     pen = evaluate(x, model, with_clearance=True).penetration[0]
     assert d["clearance"] == {"penetration_mm": pen, "clear": pen == 0}
-    code, out, _ = run(capsys, "evaluate", "--design", *ARTEFACT, "--formulation", "paper")
+    code, out, _ = run(capsys, "evaluate", "--design", *ARTEFACT, *earlier)
     q = fine["first_failure_pose_deg"]
     assert "5° sweep feasible" in out
     assert f"1° sweep INFEASIBLE: {fine['first_failure']} first (MCP {q[0]:g}°, PIP {q[1]:g}°)" in out

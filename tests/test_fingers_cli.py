@@ -99,7 +99,7 @@ def test_optimize_json_records_the_population_and_its_optimum_is_certified_on_ea
     p = tmp_path / "extremes.toml"
     p.write_text(EXTREMES)
     code, out, err = run(capsys, "optimize", "--algorithm", "ga", "--space", "experiment2", "--seed", "0",
-                         "--pop", "30", "--generations", "8", "--fingers", str(p), "--json")
+                         "--pop", "60", "--generations", "15", "--fingers", str(p), "--json")
     assert code == 0, err
     d = strict(out)
     assert d["population"]["name"] == "extremes" and "2 fingers of extremes" in d["formulation"]

@@ -13,7 +13,7 @@ from fingers_data import EXTREMES
 def test_tiny_finger_study(tmp_path):
     path = tmp_path / "extremes.toml"
     path.write_text(EXTREMES)
-    config = FingerConfig(runs=1, pop_size=30, n_gen=8, algorithms=("ga",))
+    config = FingerConfig(runs=1, pop_size=60, n_gen=15, algorithms=("ga",))
     s = finger_study(tmp_path / "fig", config, population=path)
     assert [r["algorithm"] for r in s.robust_runs] == ["ga"] and len(s.single_runs) == 1
     assert s.robust is not None and s.robust.feasible and s.robust.failed_fingers == []

@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 
+from certified_designs import ARTEFACT_1154, EARLIER_FORMULATIONS, EARLIER_MODEL, EARLIER_MODEL_FILE
 from uhex.cli.main import main
 from uhex.errors import UhexError
 from uhex.model import design_vector, load_model
@@ -14,14 +15,18 @@ from uhex.problem.formulation import DEFAULT, derive_certified, load_formulation
 from uhex.problem.problem import UHexProblem
 
 MODEL = load_model()
-#: The 1,154 N·mm artefact of a long DE run (issue 9): feasible on the 10° sweep, not certified.
-ARTEFACT = ["BC=44.76381919859862", "CD=10.211116193245626", "DE=28.861484750737457", "EF=50.313835354056735",
-            "FG=20.117439885355143", "GH=66.18783568731111"]
 BF = ["BC=58", "CD=10", "DE=15", "EF=51", "FG=56", "GH=100"]
+#: Feasible on the shipped model's 10° sweep, not certified: with BC + CD 1 mm shorter than the
+#: brute-force design's, μ_G drops below the certified μ_min at the open pose.
+SAMPLED_ONLY = ["BC=57", *BF[1:]]
+#: Issue 9's 1,154 N·mm artefact of a long DE run, on the earlier model (calibrated without a
+#: transmission requirement): feasible on its 10° sweep, not certified.
+ARTEFACT_TOKENS = [f"{k}={v!r}" for k, v in ARTEFACT_1154.items()]
+EARLIER = ("--model", EARLIER_MODEL_FILE, "--formulation", f"{EARLIER_FORMULATIONS}:certified_direction")
 
 
-def artefact():
-    return design_vector(dict(t.split("=") for t in ARTEFACT))[None, :]
+def design(tokens):
+    return design_vector(dict(t.split("=") for t in tokens))[None, :]
 
 
 def run(capsys, *argv):
@@ -47,11 +52,19 @@ def test_published_designs_are_certified_at_their_magnitudes():
 
 
 def test_the_artefact_is_feasible_under_paper_and_not_under_certified():
-    paper = load_formulation("paper").evaluate(artefact(), MODEL)
-    cert = load_formulation("certified").evaluate(artefact(), MODEL)
+    paper = load_formulation("paper").evaluate(design_vector(ARTEFACT_1154)[None, :], EARLIER_MODEL)
+    cert = load_formulation(f"{EARLIER_FORMULATIONS}:certified_direction").evaluate(
+        design_vector(ARTEFACT_1154)[None, :], EARLIER_MODEL)
     assert paper.feasible[0] and paper.magnitude[0] == pytest.approx(1154.18, abs=0.01)
     assert not cert.feasible[0] and cert.violation[0] > 0
     assert cert.detail.row(0)["failing"].startswith("transmission")
+    # A 2° sweep rejects the artefact under paper too (issue 9).
+    assert not load_formulation("paper", 2).evaluate(design_vector(ARTEFACT_1154)[None, :], EARLIER_MODEL).feasible[0]
+    # On the shipped model: sampled-feasible, not certified, by the transmission constraint.
+    paper = load_formulation("paper").evaluate(design(SAMPLED_ONLY), MODEL)
+    cert = load_formulation("certified").evaluate(design(SAMPLED_ONLY), MODEL)
+    assert paper.feasible[0] and not cert.feasible[0] and cert.violation[0] > 0
+    assert cert.detail.row(0)["failing"] == "transmission_G"
 
 
 def test_apply_replaces_windows_and_sweep_step_only_where_given():
@@ -61,8 +74,6 @@ def test_apply_replaces_windows_and_sweep_step_only_where_given():
     assert m.c1_limits == cert.c1_limits and m.c2_limits == cert.c2_limits and m.sweep_step_deg == MODEL.sweep_step_deg
     assert m.replace(c1_limits=MODEL.c1_limits, c2_limits=MODEL.c2_limits) == MODEL
     assert load_formulation("paper", 5).apply(MODEL).sweep_step_deg == 5.0
-    # A 2° sweep rejects the artefact under paper too (issue 9).
-    assert not load_formulation("paper", 2).evaluate(artefact(), MODEL).feasible[0]
 
 
 def test_a_formulation_file_and_its_errors(tmp_path):
@@ -84,7 +95,7 @@ def test_a_formulation_file_and_its_errors(tmp_path):
 
 
 def test_the_problem_constraint_is_the_formulations_violation():
-    x = artefact()[:, :6]
+    x = design(SAMPLED_ONLY)[:, :6]
     out_paper = UHexProblem("experiment1", MODEL, formulation="paper").evaluate(x, return_as_dictionary=True)
     out_cert = UHexProblem("experiment1", MODEL, formulation="certified").evaluate(x, return_as_dictionary=True)
     assert out_paper["G"][0, 0] == 0.0 and out_cert["G"][0, 0] > 0.0
@@ -122,13 +133,17 @@ def test_certified_brute_force_is_the_sampled_top_list_certified_in_order():
 
 
 def test_cli_defaults_to_certified_and_names_it(capsys):
-    code, out, _ = run(capsys, "evaluate", "--design", *ARTEFACT, "--json")
+    code, out, _ = run(capsys, "evaluate", "--design", *SAMPLED_ONLY, "--json")
     d = json.loads(out)
     assert code == 0 and DEFAULT == "certified"
     assert d["formulation"] == "certified" and d["feasible"] is False and d["sampled_feasible"] is True
-    assert d["certificate"]["failing"] == "transmission_G" and d["certificate"]["pose_deg"] is not None
+    assert d["certificate"]["failing"] == "transmission_G" and d["certificate"]["pose_deg"] == [0.0, 0.0]
+    assert d["transmission"]["G"]["sampled_min_deg"] < load_formulation("certified").mu_min_deg
+    code, out, _ = run(capsys, "evaluate", "--design", *ARTEFACT_TOKENS, *EARLIER, "--json")
+    d = json.loads(out)
+    assert d["feasible"] is False and d["certificate"]["failing"] == "transmission_G"
     assert d["transmission"]["G"]["sampled_min_deg"] < 1.0
-    code, out, _ = run(capsys, "evaluate", "--design", *ARTEFACT, "--formulation", "paper", "--json")
+    code, out, _ = run(capsys, "evaluate", "--design", *SAMPLED_ONLY, "--formulation", "paper", "--json")
     d = json.loads(out)
     assert d["formulation"] == "paper" and d["feasible"] is True and "certificate" not in d
     code, out, _ = run(capsys, "evaluate", "--design", *BF)

@@ -145,7 +145,10 @@ def test_duplicate_elimination_keeps_pymoos_populations(model):
     assert not ga.lean and isinstance(ga.pop, Population)
 
 
-def test_runs_match_the_records_stored_before_the_lean_generations(model):
+def test_runs_match_the_records_stored_before_the_lean_generations():
+    """The records were made on the earlier model (before the shipped one's transmission requirement)."""
+    from certified_designs import EARLIER_MODEL as model
+
     stored = json.loads(REFERENCE.read_text())["runs"]
     assert {(r["algorithm"], r["space"]) for r in stored} == {(a, s) for a in ("ga", "bbbc")
                                                               for s in ("experiment1", "experiment2")}

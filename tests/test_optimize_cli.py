@@ -30,8 +30,8 @@ def test_json_has_the_run_record(capsys):
     assert list(d["best_design"]) == list(VARIABLES) and all(isinstance(v, float) for v in d["best_design"].values())
     assert d["evaluations"] == 20 * 4 and d["generations"] == 4 == len(d["history"])
     assert d["algorithm"] == "ga" and d["seed"] == 3 and d["params"]["mutation_prob"] == 0.2
-    if d["feasible"]:
-        assert d["magnitude"] == d["history"][-1]
+    if d["feasible"]:   # the record's magnitude is the numpy reference path's; history the kernel's (~1e-12)
+        assert d["magnitude"] == pytest.approx(d["history"][-1], rel=1e-12)
 
 
 def test_same_seed_same_json(capsys):

@@ -88,12 +88,14 @@ def test_problem_directions_and_constraint():
 
 
 def test_stroke_limit_is_a_constraint():
-    tight = ObjectiveSettings(stroke_limit=True, stroke_max_mm=60.0)
+    strokes = evaluate(published_designs(), MODEL).stroke
+    limit = strokes.mean()          # between the two published designs' strokes
+    tight = ObjectiveSettings(stroke_limit=True, stroke_max_mm=limit)
     problem = MultiObjectiveProblem("experiment2", "magnitude,stroke", MODEL, tight)
     _, cv, feasible = problem.assess(published_designs())
-    strokes = evaluate(published_designs(), MODEL).stroke  # 72.5 and 57.4 mm
-    assert list(feasible) == [False, True]
-    assert cv[0] == pytest.approx(strokes[0] - 60.0)
+    longer = int(np.argmax(strokes))
+    assert list(feasible) == [i != longer for i in range(2)]
+    assert cv[longer] == pytest.approx(strokes[longer] - limit) and cv[1 - longer] <= 0
 
 
 def short_gh(designs):

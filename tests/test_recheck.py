@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from certified_designs import ARTEFACT_1154, EARLIER_MODEL
 from strategies import BOUNDS
 from uhex import backend, evaluate
 from uhex.model import VARIABLES, design_vector, load_model, published_designs
@@ -11,9 +12,8 @@ from uhex.model.sweep import sweep_poses
 from uhex.recheck import RECHECK_STEPS_DEG, recheck
 
 MODEL = load_model()
-#: The 1,154 N·mm artefact of issue 9.
-ARTEFACT = design_vector({"BC": 44.76381919859862, "CD": 10.211116193245626, "DE": 28.861484750737457,
-                          "EF": 50.313835354056735, "FG": 20.117439885355143, "GH": 66.18783568731111})
+#: The 1,154 N·mm artefact of issue 9 (found on the earlier model).
+ARTEFACT = design_vector(ARTEFACT_1154)
 
 
 def designs():
@@ -53,9 +53,9 @@ def test_recheck_agrees_with_evaluating_a_model_of_that_sweep_step(name):
 
 
 def test_the_1154_artefact_passes_at_10_degrees_and_fails_the_1_degree_recheck():
-    ev = evaluate(ARTEFACT, MODEL)
-    assert MODEL.sweep_step_deg == 10.0 and ev.feasible[0] and ev.magnitude[0] > 1000
-    row = recheck(ARTEFACT, MODEL).row(0)
+    ev = evaluate(ARTEFACT, EARLIER_MODEL)
+    assert EARLIER_MODEL.sweep_step_deg == 10.0 and ev.feasible[0] and ev.magnitude[0] > 1000
+    row = recheck(ARTEFACT, EARLIER_MODEL).row(0)
     assert [(c["step_deg"], c["feasible"]) for c in row["recheck"]] == [(5.0, True), (1.0, False)]
     assert row["recheck"][1]["first_failure"] in row["recheck"][1]["failed"]
 

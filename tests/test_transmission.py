@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from certified_designs import ARTEFACT_1154
+from certified_designs import ARTEFACT_1154, EARLIER_MODEL
 from uhex.certify import certified_min_transmission, min_transmission, transmission_angles
 from uhex.certify.enclosure import enclose
 from uhex.model import construct, design_vector, load_model, published_designs
@@ -58,13 +58,16 @@ def test_mu_b_is_the_angle_of_the_crank_against_the_slider_normal():
 def test_the_issue_measured_figures():
     """Brute-force design within 1.3° of a dead point (μ_G at the open pose); evolutionary
     within 10.5° (μ_G at q_MCP ≈ 6°, q_PIP = 0°); the 1,154 N·mm artefact at μ_G = 0.8° at
-    the closed pose."""
-    sampled = min_transmission(DESIGNS, MODEL)["G"]
+    the closed pose.  Issue 9 measured them on the earlier model, calibrated without a
+    transmission requirement; the shipped model keeps μ_G ≥ 16° for both published designs."""
+    sampled = min_transmission(DESIGNS, EARLIER_MODEL)["G"]
     assert sampled[0][0] == pytest.approx(1.3, abs=0.05) and sampled[1][0].tolist() == [0.0, 0.0]
     assert sampled[0][2] == pytest.approx(0.8, abs=0.05) and sampled[1][2].tolist() == [80.0, 90.0]
-    lower, upper, pose = certified_min_transmission(DESIGNS, MODEL, angles=("G",))["G"]
+    lower, upper, pose = certified_min_transmission(DESIGNS, EARLIER_MODEL, angles=("G",))["G"]
     assert lower[1] == pytest.approx(10.5, abs=0.05)
     assert pose[1][0] == pytest.approx(6.0, abs=0.5) and pose[1][1] == pytest.approx(0.0, abs=0.1)
+    shipped = certified_min_transmission(published_designs(), MODEL, angles=("B", "J", "G"))
+    assert min(shipped[x][0].min() for x in "BJG") >= 16.0
 
 
 def test_certified_minimum_brackets_a_dense_sample():

@@ -4,15 +4,17 @@
 
 writes a formulations file (docs/formulations.md) for ``--model MODEL --formulation OUT:NAME``:
 
-* ``[certified]``: the shipped certified formulation's rules (angles, ratio on the torque
-  direction) with the slider windows and μ_min re-derived for MODEL
+* ``[certified]``: the shipped certified formulation's rules (angles, the strict torque ratio)
+  with the slider windows and μ_min re-derived for MODEL
   (:func:`uhex.problem.formulation.derive_certified`: the tightest windows over both published
-  designs' continuous motion, μ_min 0.1° below what they keep);
-* ``[certified_torque]``: the same, the torque ratio judged on the torques themselves (the
-  strict ratio), which certifies the published designs only when neither passes through an
-  actuator dead point (μ_A = 0) on MODEL.
+  designs' continuous motion, μ_min 0.1° below what they keep).  The strict ratio certifies the
+  published designs only when neither passes through an actuator dead point (μ_A = 0) on MODEL;
+* ``[certified_direction]``: the same, the ratio judged on the torque vector's direction, which
+  leaves an actuator dead point to the transmission angle μ_A.
 
-Used for the candidate models of ``uhex calibrate --min-transmission`` (docs/calibration.md).
+Used for models other than the shipped one: a candidate of ``uhex calibrate`` with other
+settings, or the earlier calibration without a transmission requirement
+(``src/uhex/model/data/earlier/``, docs/calibration.md).
 """
 from __future__ import annotations
 
@@ -62,12 +64,12 @@ def candidate_formulations(model_path: str) -> str:
             f"# (python -m uhex.calibration.candidate; docs/calibration.md), for --model {file} "
             "--formulation THIS_FILE:NAME.\n"
             + _table("certified", model, file, base,
-                     "direction: the shipped certified formulation's rule, kept so that a comparison with the "
-                     "shipped model changes only the model")
-            + _table("certified_torque", model, file, replace(base, ratio_on="torque"),
-                     f"torque: the strict ratio; the published designs keep mu_A >= {mu_a_text} deg on this model "
-                     "(certified lower bounds, brute force, evolutionary; 0 is an actuator dead point, where this "
-                     "table cannot certify them)"))
+                     f"torque: the shipped certified formulation's rule (the strict ratio); the published designs "
+                     f"keep mu_A >= {mu_a_text} deg on this model (certified lower bounds, brute force, "
+                     "evolutionary; 0 is an actuator dead point, where this table cannot certify them)")
+            + _table("certified_direction", model, file, replace(base, ratio_on="direction"),
+                     "direction: the ratio on the torque direction, which leaves an actuator dead point to "
+                     "mu_A (docs/certified.md)"))
 
 
 def main(argv=None) -> int:
