@@ -26,6 +26,15 @@ def test_model_json_has_the_contract_keys(capsys):
     assert set(d["sweep"]) >= {"step_deg", "mode"}
 
 
+def test_model_human_output_names_the_calibrations_transmission_requirement(capsys):
+    from certified_designs import EARLIER_MODEL_FILE
+
+    code, out, _ = run(capsys, "model")
+    assert code == 0 and "  transmission mu_B, mu_J, mu_G >= 16 deg" in out
+    code, out, _ = run(capsys, "model", "--model", EARLIER_MODEL_FILE)   # calibrated without one
+    assert code == 0 and "calibration:" in out and "  transmission " not in out
+
+
 def test_evaluate_published_brute_force_design(capsys):
     code, out, err = run(capsys, "evaluate", "--design", *BF, "--json")
     assert code == 0, err

@@ -48,9 +48,10 @@ def run(args) -> int:
     calibration = m.meta.get("calibration")
     if isinstance(calibration, dict):
         print("calibration:")
-        for key in ("opt1", "opt2", "score", "seed"):
+        for key, label in (("opt1", "opt1"), ("opt2", "opt2"), ("score", "score"), ("seed", "seed"),
+                           ("min_transmission", "transmission")):
             if key in calibration:
-                print(f"  {key:<13}{calibration[key]}")
+                print(f"  {label:<13}{calibration[key]}")
     caveats = m.meta.get("caveats")
     if caveats:
         print(f"caveats: {caveats}")
