@@ -3,11 +3,11 @@ from __future__ import annotations
 
 import math
 import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from certified_designs import EARLIER
 from uhex.calibration import (CalibrationError, Transmission, calibrate, parse_angles, parse_effort, parse_sigma,
                               score, slider_windows, transmission_requirement, write_model)
 from uhex.calibration.settings import DEFAULT_TRANSMISSION
@@ -288,7 +288,6 @@ def test_default_calibration_reproduces_the_shipped_model():
 
 # --- the shipped model's transmission requirement, and the earlier model without it ------------
 
-EARLIER = Path(__file__).resolve().parents[1] / "src" / "uhex" / "model" / "data" / "earlier"
 
 
 def test_shipped_model_keeps_its_transmission_and_the_published_magnitudes():

@@ -3,6 +3,7 @@ import json
 
 import pytest
 
+from certified_designs import ARTEFACT_1154, EARLIER_MODEL_FILE
 from uhex.cli.main import main
 from uhex.model import PUBLISHED
 
@@ -27,8 +28,6 @@ def test_model_json_has_the_contract_keys(capsys):
 
 
 def test_model_human_output_names_the_calibrations_transmission_requirement(capsys):
-    from certified_designs import EARLIER_MODEL_FILE
-
     code, out, _ = run(capsys, "model")
     assert code == 0 and "  transmission mu_B, mu_J, mu_G >= 16 deg" in out
     code, out, _ = run(capsys, "model", "--model", EARLIER_MODEL_FILE)   # calibrated without one
@@ -108,8 +107,7 @@ def test_unreadable_csv_and_bad_model(tmp_path, capsys):
 
 
 #: The 1,154 N·mm artefact of issue 9: feasible on the earlier model's 10° sweep, not between its poses.
-ARTEFACT = ["BC=44.76381919859862", "CD=10.211116193245626", "DE=28.861484750737457",
-            "EF=50.313835354056735", "FG=20.117439885355143", "GH=66.18783568731111"]
+ARTEFACT = [f"{k}={v!r}" for k, v in ARTEFACT_1154.items()]
 #: A design whose closed pose does not close (no magnitude, no closed-pose torques).
 NOT_CLOSING = ["BC=58", "CD=10", "DE=15", "EF=51", "FG=20", "GH=100"]
 
@@ -144,7 +142,6 @@ def test_existing_json_keys_are_kept_and_the_recheck_added(capsys):
 def test_evaluate_shows_the_recheck_the_report_knows(capsys):
     """The artefact passes on 10° and 5° and fails on 1° (the earlier model, where issue 9 found it);
     table and JSON say so, as a direct evaluation does."""
-    from certified_designs import EARLIER_MODEL_FILE
     from uhex import evaluate
     from uhex.cli.design_args import parse_design_tokens
     from uhex.model import design_vector, load_model
