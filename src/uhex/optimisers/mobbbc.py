@@ -31,8 +31,8 @@ Defaults α = 10 and p = min(1, 3/n_var) (three genes per new point on average):
 paper's α = 1 and every gene moved, the 1/k spread is either too wide (early) or too noisy
 in every gene (late) to converge on 30-variable ZDT problems; the values were chosen on
 ZDT1/ZDT2/DTLZ2 (tests/test_mobbbc.py states the budgets).  e = 0.1 (``extremes``): the
-wide blended bang alone leaves each objective's end of the front under-explored (on U-HEx
-the largest |τ| of the front stayed 6–10 % below the single-objective optimum at the same
+wide blended bang alone leaves each objective's end of the front under-explored (on U-HEx's
+earlier model the largest |τ| of the front stayed 6–10 % below the single-objective optimum at the same
 budget); a tenth of every bang spent as the paper's BB-BC around each objective's best member
 brings it within 0.5 % while the test problems' hypervolumes hold
 (``python benchmarks/bench_mobbbc.py``; docs/pareto.md).

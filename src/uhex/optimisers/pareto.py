@@ -80,7 +80,7 @@ def _nsga3(pop_size, n_gen, n_obj):
 
 
 #: MO-BBBC on U-HEx moves every gene in the bang (its default, 3/n_var, was chosen on the
-#: 30-variable ZDT problems): on experiment 1 at 300 × 50 the front's magnitude end then
+#: 30-variable ZDT problems): on experiment 1 at 300 × 50 (the earlier model) the front's magnitude end then
 #: reaches 54.66 N·mm against the GA's 54.41, where 3/n_var = 0.5 stalls at 49.5 (docs/pareto.md).
 UHEX_GENE_PROB = 1.0
 
