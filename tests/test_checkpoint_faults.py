@@ -96,9 +96,12 @@ def test_one_random_digit_flipped_in_the_state_is_refused(capsys, tmp_path, part
     text, _ = partial_checkpoint
     at = text.index('"state"')
     digits = [i for i in range(at, len(text)) if text[i].isdigit()]
-    i = random.Random(seed).choice(digits)
-    flipped = text[:i] + str((int(text[i]) + 1 + random.Random(seed).randrange(9)) % 10) + text[i + 1:]
-    assert flipped != text
+    rng = random.Random(seed)
+    while True:   # a flip in a float's 17th digit can leave its value, and so the content, unchanged
+        i = rng.choice(digits)
+        flipped = text[:i] + str((int(text[i]) + 1 + rng.randrange(9)) % 10) + text[i + 1:]
+        if json.loads(flipped) != json.loads(text):
+            break
     ck = tmp_path / "bf.json"
     ck.write_text(flipped)
     _refused(capsys, ck, ck.read_bytes())
