@@ -28,6 +28,8 @@ EARLIER_MODEL = load_model(EARLIER_MODEL_FILE)
 #: Sampled-feasible on the earlier model at 1,154 N·mm; its |τ| comes from μ_G = 0.8° at the closed pose.
 ARTEFACT_1154 = {"BC": 44.76381919859862, "CD": 10.211116193245626, "DE": 28.861484750737457,
                  "EF": 50.313835354056735, "FG": 20.117439885355143, "GH": 66.18783568731111}
+#: The same as ``--design`` tokens of the CLI.
+ARTEFACT_1154_TOKENS = [f"{k}={v!r}" for k, v in ARTEFACT_1154.items()]
 
 
 def final_populations(space: str, seeds, pop_size: int, n_gen: int) -> np.ndarray:

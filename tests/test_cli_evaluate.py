@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from certified_designs import ARTEFACT_1154, EARLIER_MODEL_FILE
+from certified_designs import ARTEFACT_1154_TOKENS, EARLIER_MODEL_FILE
 from uhex.cli.main import main
 from uhex.model import PUBLISHED
 
@@ -106,8 +106,6 @@ def test_unreadable_csv_and_bad_model(tmp_path, capsys):
     assert code == 2 and err.count("\n") == 1 and "model file" in err
 
 
-#: The 1,154 N·mm artefact of issue 9: feasible on the earlier model's 10° sweep, not between its poses.
-ARTEFACT = [f"{k}={v!r}" for k, v in ARTEFACT_1154.items()]
 #: A design whose closed pose does not close (no magnitude, no closed-pose torques).
 NOT_CLOSING = ["BC=58", "CD=10", "DE=15", "EF=51", "FG=20", "GH=100"]
 
@@ -147,10 +145,10 @@ def test_evaluate_shows_the_recheck_the_report_knows(capsys):
     from uhex.model import design_vector, load_model
 
     earlier = ("--formulation", "paper", "--model", EARLIER_MODEL_FILE)
-    code, out, _ = run(capsys, "evaluate", "--design", *ARTEFACT, "--json", *earlier)
+    code, out, _ = run(capsys, "evaluate", "--design", *ARTEFACT_1154_TOKENS, "--json", *earlier)
     assert code == 0
     d = strict_json(out)
-    x, model = design_vector(parse_design_tokens(ARTEFACT)), load_model(EARLIER_MODEL_FILE)
+    x, model = design_vector(parse_design_tokens(ARTEFACT_1154_TOKENS)), load_model(EARLIER_MODEL_FILE)
     assert d["feasible"] is True and d["magnitude"] > 1000
     for check in d["recheck"]:
         direct = evaluate(x, model.replace(sweep_step_deg=check["step_deg"]))
@@ -160,7 +158,7 @@ def test_evaluate_shows_the_recheck_the_report_knows(capsys):
     assert fine["first_failure"] in fine["failed"] and len(fine["first_failure_pose_deg"]) == 2
     pen = evaluate(x, model, with_clearance=True).penetration[0]
     assert d["clearance"] == {"penetration_mm": pen, "clear": pen == 0}
-    code, out, _ = run(capsys, "evaluate", "--design", *ARTEFACT, *earlier)
+    code, out, _ = run(capsys, "evaluate", "--design", *ARTEFACT_1154_TOKENS, *earlier)
     q = fine["first_failure_pose_deg"]
     assert "5° sweep feasible" in out
     assert f"1° sweep INFEASIBLE: {fine['first_failure']} first (MCP {q[0]:g}°, PIP {q[1]:g}°)" in out

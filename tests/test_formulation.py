@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from certified_designs import ARTEFACT_1154, EARLIER_FORMULATIONS, EARLIER_MODEL, EARLIER_MODEL_FILE
+from certified_designs import (ARTEFACT_1154, ARTEFACT_1154_TOKENS, EARLIER_FORMULATIONS, EARLIER_MODEL,
+                               EARLIER_MODEL_FILE)
 from uhex.cli.main import main
 from uhex.errors import UhexError
 from uhex.model import design_vector, load_model
@@ -21,7 +22,6 @@ BF = ["BC=58", "CD=10", "DE=15", "EF=51", "FG=56", "GH=100"]
 SAMPLED_ONLY = ["BC=57", *BF[1:]]
 #: Issue 9's 1,154 N·mm artefact of a long DE run, on the earlier model (calibrated without a
 #: transmission requirement): feasible on its 10° sweep, not certified.
-ARTEFACT_TOKENS = [f"{k}={v!r}" for k, v in ARTEFACT_1154.items()]
 EARLIER = ("--model", EARLIER_MODEL_FILE, "--formulation", f"{EARLIER_FORMULATIONS}:certified_direction")
 
 
@@ -52,14 +52,14 @@ def test_published_designs_are_certified_at_their_magnitudes():
 
 
 def test_the_artefact_is_feasible_under_paper_and_not_under_certified():
-    paper = load_formulation("paper").evaluate(design_vector(ARTEFACT_1154)[None, :], EARLIER_MODEL)
-    cert = load_formulation(f"{EARLIER_FORMULATIONS}:certified_direction").evaluate(
-        design_vector(ARTEFACT_1154)[None, :], EARLIER_MODEL)
+    artefact = design_vector(ARTEFACT_1154)[None, :]
+    paper = load_formulation("paper").evaluate(artefact, EARLIER_MODEL)
+    cert = load_formulation(f"{EARLIER_FORMULATIONS}:certified_direction").evaluate(artefact, EARLIER_MODEL)
     assert paper.feasible[0] and paper.magnitude[0] == pytest.approx(1154.18, abs=0.01)
     assert not cert.feasible[0] and cert.violation[0] > 0
     assert cert.detail.row(0)["failing"].startswith("transmission")
     # A 2° sweep rejects the artefact under paper too (issue 9).
-    assert not load_formulation("paper", 2).evaluate(design_vector(ARTEFACT_1154)[None, :], EARLIER_MODEL).feasible[0]
+    assert not load_formulation("paper", 2).evaluate(artefact, EARLIER_MODEL).feasible[0]
     # On the shipped model: sampled-feasible, not certified, by the transmission constraint.
     paper = load_formulation("paper").evaluate(design(SAMPLED_ONLY), MODEL)
     cert = load_formulation("certified").evaluate(design(SAMPLED_ONLY), MODEL)
@@ -139,7 +139,7 @@ def test_cli_defaults_to_certified_and_names_it(capsys):
     assert d["formulation"] == "certified" and d["feasible"] is False and d["sampled_feasible"] is True
     assert d["certificate"]["failing"] == "transmission_G" and d["certificate"]["pose_deg"] == [0.0, 0.0]
     assert d["transmission"]["G"]["sampled_min_deg"] < load_formulation("certified").mu_min_deg
-    code, out, _ = run(capsys, "evaluate", "--design", *ARTEFACT_TOKENS, *EARLIER, "--json")
+    code, out, _ = run(capsys, "evaluate", "--design", *ARTEFACT_1154_TOKENS, *EARLIER, "--json")
     d = json.loads(out)
     assert d["feasible"] is False and d["certificate"]["failing"] == "transmission_G"
     assert d["transmission"]["G"]["sampled_min_deg"] < 1.0

@@ -40,8 +40,8 @@ CAVEATS = (
     "Known properties: (1) slider I is prismatic along the proximal phalanx, so BC and CD act on "
     "the linkage only through their sum BC + CD; BC alone only moves the contact point I along the "
     "bar and so shifts c1 (it matters only through the c1 window). (2) Experiment 2 is reproduced "
-    "approximately (this calibration's search found {opt2} against the paper's 56.9, {opt2_off}); "
-    "experiment 1 is not: its optimum lies well above the paper's 31.65 (this "
+    "approximately (this calibration's search found {opt2} against the paper's {paper2:g}, {opt2_off}); "
+    "experiment 1 is not: its optimum lies well above the paper's {paper1:g} (this "
     "calibration's search found {opt1}), because nothing in this model pins BC, CD and FG at the "
     "bounds where the paper's optimum sits. Do not mistake this model for the original geometry: an "
     "exact reproduction needs the original drawing, and this model file is where it would go."
@@ -50,8 +50,9 @@ CAVEATS = (
 
 def caveats(opt1: float | None, opt2: float | None) -> str:
     f = lambda x: "no feasible design" if x is None else f"{x:.2f}"  # noqa: E731
-    off = "no feasible design" if opt2 is None else f"{100 * (opt2 / 56.9 - 1):+.0f}%"
-    return CAVEATS.format(opt1=f(opt1), opt2=f(opt2), opt2_off=off)
+    paper1, paper2 = stage3.PAPER_OPTIMA["experiment1"], stage3.PAPER_OPTIMA["experiment2"]
+    off = "no feasible design" if opt2 is None else f"{100 * (opt2 / paper2 - 1):+.0f}%"
+    return CAVEATS.format(opt1=f(opt1), opt2=f(opt2), opt2_off=off, paper1=paper1, paper2=paper2)
 
 
 Progress = Callable[[str, int, int, str], None]  # (stage, done, total, text)

@@ -10,6 +10,9 @@ from ..problem.formulation import PAPER
 from .common import (add_formulation_option, add_model_option, formulation_from_args, formulation_line, model_from_args,
                      print_json)
 
+#: Labels of the calibration record's keys where the key itself does not fit the column.
+CALIBRATION_LABELS = {"min_transmission": "transmission"}
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("model", help="show the model in force")
@@ -48,10 +51,9 @@ def run(args) -> int:
     calibration = m.meta.get("calibration")
     if isinstance(calibration, dict):
         print("calibration:")
-        for key, label in (("opt1", "opt1"), ("opt2", "opt2"), ("score", "score"), ("seed", "seed"),
-                           ("min_transmission", "transmission")):
+        for key in ("opt1", "opt2", "score", "seed", "min_transmission"):
             if key in calibration:
-                print(f"  {label:<13}{calibration[key]}")
+                print(f"  {CALIBRATION_LABELS.get(key, key):<13}{calibration[key]}")
     caveats = m.meta.get("caveats")
     if caveats:
         print(f"caveats: {caveats}")
