@@ -31,6 +31,14 @@ ARTEFACT_1154 = {"BC": 44.76381919859862, "CD": 10.211116193245626, "DE": 28.861
 #: The same as ``--design`` tokens of the CLI.
 ARTEFACT_1154_TOKENS = [f"{k}={v!r}" for k, v in ARTEFACT_1154.items()]
 
+#: Sampled-feasible designs of a certified GA run (experiment 2, seed 1, shipped model) whose
+#: actuator passes a dead point (μ_A = 0) inside the motion: there both torques vanish and
+#: reverse sign, so the strict torque ratio fails on a curve, which no cell can enclose.
+DEAD_POINT_DESIGNS = np.array([
+    [59.753658, 14.459009, 27.595669, 15.0, 47.567045, 71.565542, 39.944233, 12.422003, 23.331751],
+    [45.866111, 17.909058, 23.693823, 23.759218, 56.0, 72.607466, 26.550909, 13.732965, 20.0],
+    [50.234332, 12.905415, 24.591251, 17.59333, 56.0, 75.979051, 31.876225, 14.270155, 29.657924]])
+
 
 def final_populations(space: str, seeds, pop_size: int, n_gen: int) -> np.ndarray:
     """The final populations of GA, BB-BC and DE runs on ``space`` (full designs)."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from certified_designs import ARTEFACT_1154, EARLIER_MODEL, candidates
+from certified_designs import ARTEFACT_1154, DEAD_POINT_DESIGNS, EARLIER_MODEL, candidates
 from uhex import evaluate
 from uhex.certify import Options, certify
 from uhex.certify.cells import domain_cells, split
@@ -14,9 +14,12 @@ from uhex.certify.transmission import transmission_angles
 from uhex.certify.windows import continuous_windows
 from uhex.model import assess, construct, design_vector, load_model, published_designs, sweep_poses
 from uhex.optimisers.runner import run_optimizer
+from uhex.problem.formulation import load_formulation
 
 MODEL = load_model()
 BOTH = (Options(), Options(ratio_on="direction"))
+#: Cells of the first cover of the shipped pose domain.
+FIRST_CELL_CELLS = len(domain_cells(MODEL, FIRST_CELL_DEG))
 
 
 def _sampled_feasible(n, seed):
@@ -85,10 +88,61 @@ def test_artefacts_are_rejected_with_a_pose_that_violates(options):
     res = certify(artefacts, wide, options)
     assert not res.certified.any() and (res.violation > 0).all()
     assert set(res.failing) == {"torque_ratio"} and res.proven[1]
-    for i in np.flatnonzero(res.proven):  # the counterexample pose really violates the torque ratio
-        poses = np.radians([res.pose[i], (80.0, 90.0)])
+    for i in np.flatnonzero(res.proven):
+        if np.isnan(res.pose[i]).any():  # a sign reversal: the torques take both signs in the cell
+            assert _both_senses_in(artefacts[i], res.cell[i], wide, options)
+            continue
+        poses = np.radians([res.pose[i], (80.0, 90.0)])  # the counterexample pose really violates the ratio
         ev = assess(construct(artefacts[i:i + 1], poses, wide), wide)
         assert not ev.ratio_ok[0]
+
+
+def _both_senses_in(design, cell, model, options, n=41):
+    """τ_PIP (ψ's q_PIP-partial under ratio_on="direction", by central differences) takes both
+    strict signs on an n × n grid of the cell: the independent check of a proof by sign reversal."""
+    qm, qp = np.meshgrid(np.linspace(cell[0], cell[1], n), np.linspace(cell[2], cell[3], n))
+    poses = np.radians(np.stack([qm.ravel(), qp.ravel()], axis=1))
+    if options.ratio_on == "torque":
+        link = construct(design[None], poses, model)
+        tau_pip = link.l_OA.d[0, :, 1][link.closed[0]]
+    else:
+        h = np.radians([0.0, 1e-6])
+
+        def psi(p):
+            pts = construct(design[None], p, model, derivatives=False).points
+            g = (pts["G"] - pts["H"]).value()[0]
+            return np.arctan2(g[:, 1], g[:, 0])
+        tau_pip = np.angle(np.exp(1j * (psi(poses + h) - psi(poses - h))))
+    return bool((tau_pip > 0).any() and (tau_pip < 0).any())
+
+
+def test_a_torque_sign_reversal_is_a_proven_failure_found_on_the_first_cover():
+    """Cells that hold the ratio with τ_PIP > 0 and with τ_PIP < 0 prove a failure between them."""
+    f = load_formulation("certified")
+    model, options = f.apply(MODEL), f.options()
+    assert evaluate(DEAD_POINT_DESIGNS, model).feasible.all()
+    res = certify(DEAD_POINT_DESIGNS, model, options)
+    assert not res.certified.any() and (res.violation > 0).all()
+    assert (res.failing == "torque_ratio").all() and res.proven.all() and np.isnan(res.pose).all()
+    for design, cell in zip(DEAD_POINT_DESIGNS, res.cell):
+        assert _both_senses_in(design, cell, model, options)
+    # Without the proof the same designs fail too, undecided on the finest cells along the
+    # dead-point curve, after ten times the cells or more.
+    slow = certify(DEAD_POINT_DESIGNS, model, options, sign_reversal=False)
+    assert not slow.certified.any() and not slow.proven.any()
+    assert (res.cells <= FIRST_CELL_CELLS + 64).all() and (slow.cells > 8 * res.cells).all()
+    # Judged on ψ's direction, the ratio holds there (ψ does not reverse at the actuator's dead point).
+    direction = certify(DEAD_POINT_DESIGNS, model, Options(options.mu_min_deg, options.mu_angles, "direction"))
+    assert direction.certified.all()
+
+
+@pytest.mark.parametrize("options", BOTH, ids=lambda o: o.ratio_on)
+def test_the_proof_by_sign_reversal_certifies_the_same_designs(options):
+    designs = np.vstack([_sampled_feasible(80, 9), published_designs(), DEAD_POINT_DESIGNS])
+    with_proof, without = certify(designs, MODEL, options), certify(designs, MODEL, options, sign_reversal=False)
+    assert with_proof.certified.any() and not with_proof.certified.all()
+    assert np.array_equal(with_proof.certified, without.certified)
+    assert (with_proof.cells <= without.cells).all()
 
 
 def test_violation_is_zero_exactly_when_certified_and_sampled_violation_is_kept():
@@ -268,7 +322,8 @@ def test_compiled_cell_status_is_the_numpy_decision_on_the_compiled_forms(monkey
     got = cell_judge(designs, Lp, MODEL, options)(owner, cells)
     assert list(got) == list(ref)
     for k in ref:
-        for j in range(3):
+        assert len(got[k]) == len(ref[k]) == (4 if k == "torque_ratio" else 3)
+        for j in range(len(ref[k])):
             assert np.array_equal(got[k][j], ref[k][j]), (k, j)
     assert any(ref[k][1].any() for k in ref) and any((~ref[k][0] & ~ref[k][1]).any() for k in ref)
 
@@ -283,20 +338,21 @@ def test_the_path_is_inside_the_rectangle_so_grid_certified_designs_are_path_cer
 
 
 def _loop_bisection(designs, Lp, todo, model, options, res, min_cell_deg, initial_cell_deg, max_cells,
-                    per_round=None):
+                    per_round=None, sign_reversal=True):
     """The numpy loop of rounds (``check._bisect``) on the compiled cell status."""
     from uhex.certify import check
 
     check._bisect(todo, model, res, check.cell_judge(designs, Lp, model, options, rows=todo), min_cell_deg,
-                  initial_cell_deg, max_cells, per_round or check.PER_ROUND)
+                  initial_cell_deg, max_cells, per_round or check.PER_ROUND, sign_reversal)
 
 
 @pytest.mark.parametrize("options, mode, limits", [
+    (Options(mu_min_deg=8.0), "grid", {}),
     (Options(ratio_on="direction", mu_min_deg=8.0), "grid", {}),
     (Options(), "grid", {"max_cells": 120}),
     (Options(ratio_on="direction", mu_min_deg=2.0, mu_angles=("B", "J", "G", "A")), "path", {}),
     (Options(ratio_on="direction"), "grid", {"min_cell_deg": 0.7}),
-], ids=["mu8", "torque-capped", "path-mu-all", "coarse-finest"])
+], ids=["torque-mu8", "mu8", "torque-capped", "path-mu-all", "coarse-finest"])
 def test_the_compiled_bisection_is_the_loop_of_rounds_field_by_field(monkeypatch, options, mode, limits):
     """One design per thread (numba_bisection) gives what the rounds over all designs give, bit for bit."""
     pytest.importorskip("numba")
@@ -304,8 +360,9 @@ def test_the_compiled_bisection_is_the_loop_of_rounds_field_by_field(monkeypatch
 
     monkeypatch.setenv("UHEX_BACKEND", "numba")
     model = MODEL.replace(sweep_mode=mode)
-    designs = np.vstack([_sampled_feasible(120, 6), published_designs(), design_vector(ARTEFACT_1154)])
-    fingers = (np.array([42.0, 48.0]), np.array([25.0, 29.0]))
+    designs = np.vstack([_sampled_feasible(120, 6), published_designs(), design_vector(ARTEFACT_1154),
+                         DEAD_POINT_DESIGNS])
+    fingers = (np.array([42.0, model.Lp]), np.array([25.0, model.Lm]))
     compiled = certify(designs, model, options, fingers=fingers, **limits)
     monkeypatch.setattr(check, "_bisect_compiled", _loop_bisection)
     loop = certify(designs, model, options, fingers=fingers, **limits)
@@ -314,7 +371,10 @@ def test_the_compiled_bisection_is_the_loop_of_rounds_field_by_field(monkeypatch
         assert (np.array_equal(got, v, equal_nan=True) if v.dtype != object else (got == v).all()), k
     tried = compiled.sampled_feasible
     assert compiled.certified.any() and (tried & ~compiled.certified).any()
-    assert compiled.cells[tried].min() > 0
+    at_sampled_mu = tried & np.isnan(compiled.cell[:, 0]) & ~np.isnan(compiled.pose[:, 0])
+    assert compiled.cells[tried & ~at_sampled_mu].min() > 0 and (compiled.cells[at_sampled_mu] == 0).all()
+    reversals = compiled.proven & np.isnan(compiled.pose[:, 0]) & ~np.isnan(compiled.cell[:, 0])
+    assert reversals.any() or options.ratio_on == "direction"  # the dead-point designs, on the model's finger
 
 
 def test_the_product_by_a_constant_dual_is_the_general_product_bit_for_bit():

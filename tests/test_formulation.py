@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from certified_designs import (ARTEFACT_1154, ARTEFACT_1154_TOKENS, EARLIER_FORMULATIONS, EARLIER_MODEL,
-                               EARLIER_MODEL_FILE)
+from certified_designs import (ARTEFACT_1154, ARTEFACT_1154_TOKENS, DEAD_POINT_DESIGNS, EARLIER_FORMULATIONS,
+                               EARLIER_MODEL, EARLIER_MODEL_FILE)
 from uhex.cli.main import main
 from uhex.errors import UhexError
 from uhex.model import design_vector, load_model
@@ -148,6 +148,18 @@ def test_cli_defaults_to_certified_and_names_it(capsys):
     assert d["formulation"] == "paper" and d["feasible"] is True and "certificate" not in d
     code, out, _ = run(capsys, "evaluate", "--design", *BF)
     assert out.startswith("formulation certified") and "verdict certified" in out and "certified ≥" in out
+
+
+def test_cli_names_a_sign_reversal_with_the_cell_that_holds_it(capsys):
+    tokens = [f"{k}={v!r}" for k, v in zip(("BC", "CD", "DE", "EF", "FG", "GH", "BK", "CI", "EJ"),
+                                          DEAD_POINT_DESIGNS[0].tolist())]
+    code, out, _ = run(capsys, "evaluate", "--design", *tokens, "--json")
+    cert = json.loads(out)["certificate"]
+    assert code == 0 and cert["failing"] == "torque_ratio" and cert["proven"] and cert["pose_deg"] is None
+    code, out, _ = run(capsys, "evaluate", "--design", *tokens)
+    c = cert["cell_deg"]
+    assert (f"torque_ratio fails somewhere in the cell MCP {c[0]:.4g}–{c[1]:.4g}°, PIP {c[2]:.4g}–{c[3]:.4g}° "
+            "(the torques reverse sign there") in out
 
 
 def test_cli_model_prints_a_formulations_constants_under_todays_keys(capsys):

@@ -44,6 +44,9 @@ MIN_VIOLATION = 1e-9
 PER_ROUND = 64
 #: Rows enclosed per numpy batch (bounds the memory).
 BATCH = 20_000
+#: A sampled μ this far below μ_min fails the design before any cell is enclosed (far above
+#: the sampled angle's rounding, so a design the cells would certify is never failed by it).
+SAMPLED_MU_MARGIN_DEG = 1e-6
 
 
 @dataclass
@@ -112,13 +115,13 @@ def cell_judge(designs, Lp, model, options: Options, rows=None):
             rows_now = owner[s:s + BATCH]
             parts.append(constraint_status(enclose(designs[rows_now], cells[s:s + BATCH], model, Lp[rows_now]),
                                            model, options))
-        return {k: tuple(np.concatenate([p[k][j] for p in parts]) for j in range(3)) for k in parts[0]}
+        return {k: tuple(np.concatenate([p[k][j] for p in parts]) for j in range(len(parts[0][k]))) for k in parts[0]}
     return reference
 
 
 def certify(designs, model: ModelConstants | None = None, options: Options = Options(), *,
             min_cell_deg: float = MIN_CELL_DEG, initial_cell_deg: float = FIRST_CELL_DEG,
-            max_cells: int = MAX_CELLS, fingers=None, sampled=None) -> CertifiedResult:
+            max_cells: int = MAX_CELLS, fingers=None, sampled=None, sign_reversal: bool = True) -> CertifiedResult:
     """Certify designs (N, 9) over the model's continuous pose domain (see module docstring).
 
     ``options``: the transmission constraint and how the torque ratio is judged (:class:`Options`).
@@ -128,7 +131,9 @@ def certify(designs, model: ModelConstants | None = None, options: Options = Opt
     result's rows are the N·F (design, finger) pairs, design-major (:meth:`CertifiedResult.finger`).
     ``sampled``: the sampled check of these designs (on these fingers, per finger as
     :func:`~uhex.backend.evaluate_fingers` returns it) when the caller has already made it on
-    the backend in force; it is then not made again.
+    the backend in force; it is then not made again.  ``sign_reversal=False`` leaves out the
+    proof by sign reversal (docs/certified.md): the same designs are certified, the others
+    found failing later (for the tests that hold it to that).
     """
     model = model or load_model()
     designs = np.atleast_2d(np.asarray(designs, dtype=float))
@@ -151,12 +156,16 @@ def certify(designs, model: ModelConstants | None = None, options: Options = Opt
         if ev.first_failure[i] >= 0:
             res.pose[i] = poses_deg[ev.first_failure[i]]
     todo = np.flatnonzero(ev.feasible)
+    if options.mu_min_deg > 0:
+        # A design whose sampled μ is clearly below μ_min fails there: no cover is needed.
+        todo = todo[~_sampled_transmission(designs, todo, model, options, res, lengths, SAMPLED_MU_MARGIN_DEG)]
     Lp = row_lengths(None if lengths is None else lengths[0], model, n)
     if resolve_backend() == "numba":
-        _bisect_compiled(designs, Lp, todo, model, options, res, min_cell_deg, initial_cell_deg, max_cells)
+        _bisect_compiled(designs, Lp, todo, model, options, res, min_cell_deg, initial_cell_deg, max_cells,
+                         sign_reversal=sign_reversal)
     else:
         status = cell_judge(designs, Lp, model, options, rows=todo)
-        _bisect(todo, model, res, status, min_cell_deg, initial_cell_deg, max_cells)
+        _bisect(todo, model, res, status, min_cell_deg, initial_cell_deg, max_cells, sign_reversal=sign_reversal)
     if options.mu_min_deg > 0:
         # A certified design has μ ≥ μ_min at every pose, the sampled ones included, so only
         # the others can fail the sampled μ; where one does, that sampled pose is its verdict.
@@ -183,12 +192,13 @@ def warm_up(model: ModelConstants | None = None) -> float:
 
 
 def _bisect_compiled(designs, Lp, todo, model, options, res, min_cell_deg, initial_cell_deg, max_cells,
-                     per_round=PER_ROUND):
+                     per_round=PER_ROUND, sign_reversal=True):
     """:func:`_bisect` compiled, one design per thread (:mod:`.numba_bisection`): the same result."""
     from .numba_bisection import FAILS, NONE, UNDECIDED, bisect
 
     kind, used, measure, cell, pose, name, at_centre = bisect(
-        designs, Lp, model, options, todo, domain_cells(model, initial_cell_deg), min_cell_deg, max_cells, per_round)
+        designs, Lp, model, options, todo, domain_cells(model, initial_cell_deg), min_cell_deg, max_cells, per_round,
+        sign_reversal)
     res.cells[todo] = used
     done, failed = todo[kind == NONE], kind != NONE
     res.certified[done], res.violation[done] = True, 0.0
@@ -202,26 +212,30 @@ def _bisect_compiled(designs, Lp, todo, model, options, res, min_cell_deg, initi
     res.pose[todo[proven]] = pose[proven]
 
 
-def _sampled_transmission(designs, todo, model, options: Options, res, lengths=None):
-    """Designs ``todo`` whose sampled μ falls below μ_min fail there (proven; no failing cell)."""
+def _sampled_transmission(designs, todo, model, options: Options, res, lengths=None, margin_deg=0.0):
+    """Designs ``todo`` whose sampled μ falls below μ_min fail at the first such pose (of the
+    first such angle; proven; no failing cell).  Only those with a μ below μ_min − ``margin_deg``
+    are judged; returns which of ``todo`` were."""
     from .transmission import transmission_angles
 
     if not len(todo):
-        return
+        return np.zeros(0, bool)
     poses = sweep_poses(model)
     mu = transmission_angles(designs[todo], poses, model, None if lengths is None else (lengths[0][todo], lengths[1][todo]))
     mu_min_deg = options.mu_min_deg
-    keep = np.ones(len(todo), bool)
+    judged = np.any([(mu[x] < mu_min_deg - margin_deg).any(axis=1) for x in options.mu_angles], axis=0)
+    pending = judged.copy()
     for x in options.mu_angles:
         low = mu[x] < mu_min_deg
-        for j in np.flatnonzero(low.any(axis=1) & keep):
+        for j in np.flatnonzero(low.any(axis=1) & pending):
             i = todo[j]
             p = int(np.argmax(low[j]))
             res.failing[i], res.proven[i] = f"transmission_{x}", True
             res.pose[i] = np.degrees(poses[p])
             res.violation[i] = max(MIN_VIOLATION, float(np.sum(np.maximum(mu_min_deg - mu[x][j], 0.0))) / 90.0)
             res.cell[i] = np.nan
-            keep[j] = False
+            pending[j] = False
+    return judged
 
 
 def _take(owner, cells, per_round):
@@ -238,17 +252,20 @@ def _take(owner, cells, per_round):
 
 
 def _bisect(todo, model, res, status_of, min_cell_deg, initial_cell_deg, max_cells,
-            per_round=PER_ROUND):
+            per_round=PER_ROUND, sign_reversal=True):
     """The adaptive bisection over cells for the designs ``todo``; fills ``res`` in place.
 
     Each round encloses, per design, its smallest pending cells (at least ``per_round``, at
     least half of them; deepest first, so an undecided curve reaches the finest size, and the
     design's failure, in few rounds).  ``status_of``: :func:`cell_judge` of the designs.
-    Which cells are enclosed in which round does not change whether a design is certified.
+    A design also fails in the round in which cells that hold the torque ratio with opposite
+    senses have been seen (``sign_reversal``; docs/certified.md).  Which cells are enclosed
+    in which round does not change whether a design is certified.
     """
     start = domain_cells(model, initial_cell_deg)
     owner = np.repeat(todo, len(start))
     cells = np.tile(start, (len(todo), 1))
+    senses = _Senses(len(res.violation))
     while len(owner):
         now = _take(owner, cells, per_round)
         wait_owner, wait_cells = owner[~now], cells[~now]
@@ -260,9 +277,12 @@ def _bisect(todo, model, res, status_of, min_cell_deg, initial_cell_deg, max_cel
         deficit = np.sum([status[k][2] for k in status], axis=0)
         small = cell_size(cells) <= min_cell_deg * (1 + 1e-9)
         bad = fails | (~holds & (small | (res.cells[owner] > max_cells)))
-        failed = np.unique(owner[bad])
+        senses.add(owner[holds], cells[holds], cell_area_fraction(cells[holds], model), status["torque_ratio"][3][holds])
+        reversed_ = senses.both & sign_reversal
+        failed = np.unique(np.r_[owner[bad], owner[reversed_[owner]]])
         if len(failed):
-            _record_failures(model, res, failed, owner, cells, status, fails, bad, deficit, status_of)
+            _record_failures(model, res, failed, owner, cells, status, fails, bad, deficit, status_of,
+                             senses, reversed_)
         undecided = ~np.isin(owner, failed) & ~holds
         kids, k = split(cells[undecided], model.sweep_mode)
         keep = ~np.isin(wait_owner, failed)
@@ -273,17 +293,49 @@ def _bisect(todo, model, res, status_of, min_cell_deg, initial_cell_deg, max_cel
     res.violation[done] = 0.0
 
 
-def _record_failures(model, res, failed, owner, cells, status, fails, bad, deficit, status_of):
+class _Senses:
+    """Per design, the cells seen to hold the torque ratio with τ_PIP > 0 and with τ_PIP < 0:
+    their measure (Σ share × depth, in the order seen) and the last of each."""
+
+    def __init__(self, n: int):
+        self.measure = np.zeros((2, n))
+        self.seen = np.zeros((2, n), bool)
+        self.last = np.full((2, n, 4), np.nan)
+
+    def add(self, owner, cells, share, sense):
+        for side, rows in enumerate((sense > 0, sense < 0)):
+            np.add.at(self.measure[side], owner[rows], share[rows] * np.abs(sense[rows]))
+            self.seen[side, owner[rows]] = True
+            o = owner[rows][::-1]
+            designs, at = np.unique(o, return_index=True)
+            self.last[side, designs] = cells[rows][::-1][at]
+
+    @property
+    def both(self):
+        return self.seen[0] & self.seen[1]
+
+    def hull(self, i):
+        """The smallest cell holding design i's last cells of either sense."""
+        (a0, b0, c0, d0), (a1, b1, c1, d1) = self.last[0, i], self.last[1, i]
+        return np.array([min(a0, a1), max(b0, b1), min(c0, c1), max(d0, d1)])
+
+
+def _record_failures(model, res, failed, owner, cells, status, fails, bad, deficit, status_of, senses, reversed_):
     """For each design that failed this round: its violation, failing constraint, cell and pose."""
     weight = cell_area_fraction(cells, model) * deficit
     measure = np.zeros(len(res.violation))
     np.add.at(measure, owner[bad], weight[bad])
     for i in failed:
+        if reversed_[i]:
+            measure[i] = measure[i] + min(senses.measure[0, i], senses.measure[1, i])
+        res.violation[i] = max(MIN_VIOLATION, measure[i])
         rows = np.flatnonzero((owner == i) & bad)
         proven_rows = rows[fails[rows]]
+        if reversed_[i] and not len(proven_rows):
+            res.cell[i], res.failing[i], res.proven[i] = senses.hull(i), "torque_ratio", True
+            continue
         r = proven_rows[0] if len(proven_rows) else rows[0]
         res.cell[i] = cells[r]
-        res.violation[i] = max(MIN_VIOLATION, measure[i])
         names = [k for k in status if (status[k][1][r] if len(proven_rows) else not status[k][0][r])]
         res.failing[i] = min(names, key=lambda k: ORDER.index(k) if k in ORDER else len(ORDER))
         if len(proven_rows):
@@ -292,7 +344,7 @@ def _record_failures(model, res, failed, owner, cells, status, fails, bad, defic
     # An undecided cell at the finest size: look for a proven violation at its centre.
     unproven = [i for i in failed if not res.proven[i]]
     if unproven:
-        rows = np.array([np.flatnonzero((owner == i) & bad)[0] for i in unproven])
+        rows = np.array([np.flatnonzero((owner == i) & bad)[0] for i in unproven])  # (reversals are proven)
         point = status_of(owner[rows], centres(cells[rows]))
         for j, i in enumerate(unproven):
             names = [k for k in point if point[k][1][j]]

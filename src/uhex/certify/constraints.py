@@ -92,14 +92,19 @@ def ratio_status(g_lo, g_hi):
     enclosures show one of these everywhere: both lower ends ≥ 0 and one > 0 (τ_PIP ≥
     (lo_a + lo_b)/(hi − lo) > 0 on the whole cell), or the mirror image; it *fails* when
     g_lo and g_hi have strictly opposite signs.  Each argument is an enclosure (lo, hi).
+
+    Returns (holds, fails, deficit, sense): ``sense`` is lo_a + lo_b (> 0) where it holds
+    with τ_PIP > 0, hi_a + hi_b (< 0) where it holds with τ_PIP < 0, else 0.  Two cells that
+    hold with opposite senses prove a failure between them (docs/certified.md, "Sign reversal").
     """
     (a_lo, a_hi), (b_lo, b_hi) = g_lo, g_hi
     with np.errstate(invalid="ignore"):
-        holds = (((a_lo >= 0) & (b_lo >= 0) & ((a_lo > 0) | (b_lo > 0)))
-                 | ((a_hi <= 0) & (b_hi <= 0) & ((a_hi < 0) | (b_hi < 0))))
+        positive = (a_lo >= 0) & (b_lo >= 0) & ((a_lo > 0) | (b_lo > 0))
+        negative = (a_hi <= 0) & (b_hi <= 0) & ((a_hi < 0) | (b_hi < 0))
         fails = ((a_hi < 0) & (b_lo > 0)) | ((a_lo > 0) & (b_hi < 0))
         deficit = np.minimum(np.maximum(-a_lo, 0) + np.maximum(-b_lo, 0), np.maximum(a_hi, 0) + np.maximum(b_hi, 0))
-    return holds, fails, np.nan_to_num(deficit, nan=0.0)
+        sense = np.where(positive, a_lo + b_lo, np.where(negative, a_hi + b_hi, 0.0))
+    return positive | negative, fails, np.nan_to_num(deficit, nan=0.0), sense
 
 
 def constraint_status(enc: dict[str, TaylorDual], model: ModelConstants, options: Options = Options()) -> dict[str, tuple]:

@@ -20,6 +20,8 @@ from .numba_enclosure import (OPTS, STATUS, _judge_cell, _seed_partials, constan
 
 #: The kind of a design's outcome in :func:`bisect` (NONE: certified).
 NONE, FAILS, UNDECIDED = 0, 1, 2
+#: The torque ratio's column of :data:`.numba_enclosure.STATUS`.
+RATIO = STATUS.index("torque_ratio")
 
 
 @njit(**OPTS)
@@ -57,8 +59,14 @@ def _put_kids(c, grid, out, at):
 
 
 @njit(**OPTS)
+def _hull(a, b, out):
+    """The smallest cell holding cells a and b, into out."""
+    out[0], out[1], out[2], out[3] = min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3])
+
+
+@njit(**OPTS)
 def _design(x, k, Lp, start, mv, dseed, limits, threshold, torque, actuator, columns, grid, m_max, p_max,
-            min_cell, max_cells, per_round, out_cell, out_pose, out_col):
+            min_cell, max_cells, per_round, reversal, out_cell, out_pose, out_col):
     """One design's bisection; returns (kind, cells enclosed, measure) and fills out_*."""
     n_col = len(STATUS)
     pool = start.copy()
@@ -66,8 +74,13 @@ def _design(x, k, Lp, start, mv, dseed, limits, threshold, torque, actuator, col
     holds = np.zeros((n, n_col), np.bool_)
     fails = np.zeros((n, n_col), np.bool_)
     deficit = np.zeros((n, n_col))
+    sense = np.zeros(n)
     centre = np.zeros(4)
     used = 0
+    # Cells held with τ_PIP > 0 and < 0 so far: their measure (share × depth) and the last one.
+    held_pos, held_neg = 0.0, 0.0
+    seen_pos, seen_neg = False, False
+    last_pos, last_neg = np.zeros(4), np.zeros(4)
     while n > 0:
         # This round: the quota smallest pending cells (stable), enclosed in pool order.
         sizes = np.empty(n)
@@ -82,13 +95,14 @@ def _design(x, k, Lp, start, mv, dseed, limits, threshold, torque, actuator, col
             holds = np.zeros((m, n_col), np.bool_)
             fails = np.zeros((m, n_col), np.bool_)
             deficit = np.zeros((m, n_col))
+            sense = np.zeros(m)
         rows = np.empty(m, np.int64)
         j = 0
         for i in range(n):
             if now[i]:
                 rows[j] = i
                 _judge_cell(x, k, pool[i], mv, Lp, dseed, limits, threshold, torque, actuator, holds, fails,
-                            deficit, j)
+                            deficit, sense, j)
                 j += 1
         used += m
         # Which cells hold, fail, or stay undecided (bad: failing, or undecided at the limit).
@@ -112,21 +126,39 @@ def _design(x, k, Lp, start, mv, dseed, limits, threshold, torque, actuator, col
                 if any_fail and first_fail < 0:
                     first_fail = j
             undecided[j] = not all_hold
-        if any_bad:
+            if all_hold and sense[j] > 0.0:
+                held_pos = held_pos + _share(pool[rows[j]], grid, m_max, p_max) * sense[j]
+                seen_pos = True
+                last_pos[:] = pool[rows[j]]
+            elif all_hold and sense[j] < 0.0:
+                held_neg = held_neg + _share(pool[rows[j]], grid, m_max, p_max) * -sense[j]
+                seen_neg = True
+                last_neg[:] = pool[rows[j]]
+        reversed_ = reversal and seen_pos and seen_neg
+        if reversed_:
+            measure = measure + min(held_pos, held_neg)
+        if any_bad or reversed_:
             r = first_fail if first_fail >= 0 else first_bad
-            c = pool[rows[r]]
-            for q in range(4):
-                out_cell[q] = c[q]
             if first_fail >= 0:
+                box = pool[rows[r]]
+                for q in range(4):
+                    out_cell[q] = box[q]
                 out_col[0] = _first(columns, fails[r], True)
-                out_pose[0], out_pose[1] = 0.5 * (c[0] + c[1]), 0.5 * (c[2] + c[3])
+                out_pose[0], out_pose[1] = 0.5 * (box[0] + box[1]), 0.5 * (box[2] + box[3])
                 return FAILS, used, measure
+            if reversed_:
+                _hull(last_pos, last_neg, out_cell)
+                out_col[0] = RATIO
+                return FAILS, used, measure
+            box = pool[rows[r]]
+            for q in range(4):
+                out_cell[q] = box[q]
             out_col[0] = _first(columns, holds[r], False)
             # An undecided cell at the finest size: a proven violation at its centre?
-            c = pool[rows[first_bad]]
-            centre[0] = centre[1] = 0.5 * (c[0] + c[1])
-            centre[2] = centre[3] = 0.5 * (c[2] + c[3])
-            _judge_cell(x, k, centre, mv, Lp, dseed, limits, threshold, torque, actuator, holds, fails, deficit, 0)
+            centre[0] = centre[1] = 0.5 * (box[0] + box[1])
+            centre[2] = centre[3] = 0.5 * (box[2] + box[3])
+            _judge_cell(x, k, centre, mv, Lp, dseed, limits, threshold, torque, actuator, holds, fails, deficit,
+                        sense, 0)
             for c_ in columns:
                 if fails[0, c_]:
                     out_col[1] = c_
@@ -163,16 +195,16 @@ def _first(columns, flags, want):
 
 @njit(parallel=True, **OPTS)
 def _bisect_all(designs, consts, lps, todo, start, mv, dseed, limits, threshold, torque, actuator, columns, grid,
-                m_max, p_max, min_cell, max_cells, per_round, kind, used, measure, cell, pose, col):
+                m_max, p_max, min_cell, max_cells, per_round, reversal, kind, used, measure, cell, pose, col):
     for t in prange(len(todo)):
         d = todo[t]
         kind[t], used[t], measure[t] = _design(
             designs[d], consts[d], lps[d], start, mv, dseed, limits, threshold, torque, actuator, columns, grid,
-            m_max, p_max, min_cell, max_cells, per_round, cell[t], pose[t], col[t])
+            m_max, p_max, min_cell, max_cells, per_round, reversal, cell[t], pose[t], col[t])
 
 
 def bisect(designs, Lp, model: ModelConstants, options, todo, start, min_cell_deg: float, max_cells: int,
-           per_round: int):
+           per_round: int, reversal: bool = True):
     """Every design ``todo`` bisected from the cells ``start`` (see :func:`.check._bisect`).
 
     Returns per design of ``todo``: the kind of its outcome (NONE: certified; FAILS; UNDECIDED:
@@ -191,7 +223,7 @@ def bisect(designs, Lp, model: ModelConstants, options, todo, start, min_cell_de
     _bisect_all(designs, constants_of_rows(designs, model, todo), Lp, todo, np.ascontiguousarray(start, dtype=float),
                 model_vector(model), _seed_partials(model), window_limits(model),
                 float(threshold), torque, actuator, np.asarray(columns, dtype=np.int64), model.sweep_mode == "grid",
-                float(m_max), float(p_max), float(min_cell_deg), int(max_cells), int(per_round),
+                float(m_max), float(p_max), float(min_cell_deg), int(max_cells), int(per_round), bool(reversal),
                 kind, used, measure, cell, pose, col)
     name = np.array([""] + list(STATUS), dtype=object)
     return kind, used, measure, cell, pose, name[col[:, 0] + 1], name[col[:, 1] + 1]

@@ -476,11 +476,13 @@ def _judge(lo, hi, strict, holds, fails, deficit, i, j):
 
 
 @njit(**OPTS)
-def _judge_ratio(a, b, holds, fails, deficit, i, j):
+def _judge_ratio(a, b, holds, fails, deficit, sense, i, j):
     """As :func:`.constraints.ratio_status` for the forms a (g_lo) and b (g_hi) on cell i."""
     a_lo, a_hi, b_lo, b_hi = frange_lo(a), frange_hi(a), frange_lo(b), frange_hi(b)
-    holds[i, j] = (((a_lo >= 0) and (b_lo >= 0) and ((a_lo > 0) or (b_lo > 0)))
-                   or ((a_hi <= 0) and (b_hi <= 0) and ((a_hi < 0) or (b_hi < 0))))
+    positive = (a_lo >= 0) and (b_lo >= 0) and ((a_lo > 0) or (b_lo > 0))
+    negative = (a_hi <= 0) and (b_hi <= 0) and ((a_hi < 0) or (b_hi < 0))
+    holds[i, j] = positive or negative
+    sense[i] = (a_lo + b_lo) if positive else ((a_hi + b_hi) if negative else 0.0)
     fails[i, j] = ((a_hi < 0) and (b_lo > 0)) or ((a_lo > 0) and (b_hi < 0))
     below = _positive_part(-a_lo) + _positive_part(-b_lo)
     above = _positive_part(a_hi) + _positive_part(b_hi)
@@ -488,7 +490,7 @@ def _judge_ratio(a, b, holds, fails, deficit, i, j):
 
 
 @njit(**OPTS)
-def _judge_cell(x, k, cell, mv, Lp, dseed, limits, threshold, torque, actuator, holds, fails, deficit, i):
+def _judge_cell(x, k, cell, mv, Lp, dseed, limits, threshold, torque, actuator, holds, fails, deficit, sense, i):
     d1, d2, d3, c1, c2, gx, gy = _construct(x, k, cell, mv, Lp, dseed)
     s = (fmul(d1[0], _unpair(k[I_INV_BK2])[0]), fmul(d2[0], _unpair(k[I_INV_RHO2])[0]), fmul(d3[0], _unpair(k[I_INV_GF2])[0]))
     for j in range(3):
@@ -506,7 +508,7 @@ def _judge_cell(x, k, cell, mv, Lp, dseed, limits, threshold, torque, actuator, 
         l2 = add(mul(oax, oax), mul(oay, oay))
         if torque:
             l_OA = sqrt(l2)
-            _judge_ratio(l_OA[1], l_OA[2], holds, fails, deficit, i, 7)
+            _judge_ratio(l_OA[1], l_OA[2], holds, fails, deficit, sense, i, 7)
         if actuator:
             cross = fadd(fmul(oax[0], ahy[0]), fneg(fmul(oay[0], ahx[0])))
             sA = fmul(fmul(cross, cross), fapply(fmul(l2[0], _unpair(k[I_AH2])[0]), RECIP[0], RECIP[1]))
@@ -514,21 +516,22 @@ def _judge_cell(x, k, cell, mv, Lp, dseed, limits, threshold, torque, actuator, 
                    holds, fails, deficit, i, 11)
     if not torque:
         psi = _psi(gx, gy)
-        _judge_ratio(psi[1], psi[2], holds, fails, deficit, i, 7)
+        _judge_ratio(psi[1], psi[2], holds, fails, deficit, sense, i, 7)
 
 
 @njit(parallel=True, **OPTS)
 def _judge_cells(designs, consts, owner, cells, mv, lps, dseed, limits, threshold, torque, actuator,
-                 holds, fails, deficit):
+                 holds, fails, deficit, sense):
     for i in prange(cells.shape[0]):
         d = owner[i]
         _judge_cell(designs[d], consts[d], cells[i], mv, lps[d], dseed, limits, threshold, torque, actuator,
-                    holds, fails, deficit, i)
+                    holds, fails, deficit, sense, i)
 
 
 def cell_status(designs, consts, Lp, owner, cells, model: ModelConstants, torque: bool, threshold: float,
                 actuator: bool):
-    """(holds, fails, deficit), each (n, len(STATUS)), of every constraint on cell i for design owner[i].
+    """(holds, fails, deficit), each (n, len(STATUS)), of every constraint on cell i for design owner[i],
+    and the torque ratio's sense (n,) (:func:`.constraints.ratio_status`).
 
     The decisions of :func:`.constraints.constraint_status` on :func:`enclose`'s forms, bit
     for bit, without writing the forms out: only the value forms of the closures and windows
@@ -538,12 +541,12 @@ def cell_status(designs, consts, Lp, owner, cells, model: ModelConstants, torque
     """
     n = len(cells)
     holds, fails = np.zeros((n, len(STATUS)), bool), np.zeros((n, len(STATUS)), bool)
-    deficit = np.zeros((n, len(STATUS)))
+    deficit, sense = np.zeros((n, len(STATUS))), np.zeros(n)
     _judge_cells(designs, consts, np.ascontiguousarray(owner, dtype=np.int64), np.ascontiguousarray(cells, dtype=float),
                  model_vector(model), Lp, _seed_partials(model), window_limits(model), float(threshold), bool(torque),
                  bool(actuator),
-                 holds, fails, deficit)
-    return holds, fails, deficit
+                 holds, fails, deficit, sense)
+    return holds, fails, deficit, sense
 
 
 def window_limits(model: ModelConstants) -> np.ndarray:
@@ -578,6 +581,8 @@ def status_function(designs, Lp, model: ModelConstants, options, rows):
     consts = constants_of_rows(designs, model, rows)
 
     def status(owner, cells):
-        holds, fails, deficit = cell_status(designs, consts, Lp, owner, cells, model, torque, threshold, actuator)
-        return {k: (holds[:, j], fails[:, j], deficit[:, j]) for k, j in zip(names, columns)}
+        holds, fails, deficit, sense = cell_status(designs, consts, Lp, owner, cells, model, torque, threshold,
+                                                   actuator)
+        return {k: (holds[:, j], fails[:, j], deficit[:, j]) + ((sense,) if k == "torque_ratio" else ())
+                for k, j in zip(names, columns)}
     return status

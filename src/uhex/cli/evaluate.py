@@ -223,6 +223,11 @@ def _certificate_text(r: dict, cert: dict) -> str:
         c = cert["cell_deg"]
         where += f" (cell MCP {c[0]:.4g}–{c[1]:.4g}°, PIP {c[2]:.4g}–{c[3]:.4g}°)"
     how = "fails" if cert["proven"] else "cannot be proven"
+    if cert["proven"] and cert["pose_deg"] is None and cert["cell_deg"] is not None:  # docs/certified.md, "Sign reversal"
+        c = cert["cell_deg"]
+        how = "fails somewhere"
+        where = (f" in the cell MCP {c[0]:.4g}–{c[1]:.4g}°, PIP {c[2]:.4g}–{c[3]:.4g}° "
+                 "(the torques reverse sign there, so they vanish)")
     if "finger" in cert:
         how += f" on finger {cert['finger']}"
     sampled = "sampled-feasible" if cert["sampled_feasible"] else "sampled-infeasible"  # on its finger
