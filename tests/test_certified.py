@@ -371,8 +371,7 @@ def test_the_compiled_bisection_is_the_loop_of_rounds_field_by_field(monkeypatch
         assert (np.array_equal(got, v, equal_nan=True) if v.dtype != object else (got == v).all()), k
     tried = compiled.sampled_feasible
     assert compiled.certified.any() and (tried & ~compiled.certified).any()
-    at_sampled_mu = tried & np.isnan(compiled.cell[:, 0]) & ~np.isnan(compiled.pose[:, 0])
-    assert compiled.cells[tried & ~at_sampled_mu].min() > 0 and (compiled.cells[at_sampled_mu] == 0).all()
+    assert compiled.cells[tried].min() > 0
     reversals = compiled.proven & np.isnan(compiled.pose[:, 0]) & ~np.isnan(compiled.cell[:, 0])
     assert reversals.any() or options.ratio_on == "direction"  # the dead-point designs, on the model's finger
 

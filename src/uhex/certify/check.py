@@ -44,9 +44,6 @@ MIN_VIOLATION = 1e-9
 PER_ROUND = 64
 #: Rows enclosed per numpy batch (bounds the memory).
 BATCH = 20_000
-#: A sampled μ this far below μ_min fails the design before any cell is enclosed (far above
-#: the sampled angle's rounding, so a design the cells would certify is never failed by it).
-SAMPLED_MU_MARGIN_DEG = 1e-6
 
 
 @dataclass
@@ -156,9 +153,6 @@ def certify(designs, model: ModelConstants | None = None, options: Options = Opt
         if ev.first_failure[i] >= 0:
             res.pose[i] = poses_deg[ev.first_failure[i]]
     todo = np.flatnonzero(ev.feasible)
-    if options.mu_min_deg > 0:
-        # A design whose sampled μ is clearly below μ_min fails there: no cover is needed.
-        todo = todo[~_sampled_transmission(designs, todo, model, options, res, lengths, SAMPLED_MU_MARGIN_DEG)]
     Lp = row_lengths(None if lengths is None else lengths[0], model, n)
     if resolve_backend() == "numba":
         _bisect_compiled(designs, Lp, todo, model, options, res, min_cell_deg, initial_cell_deg, max_cells,
@@ -212,30 +206,26 @@ def _bisect_compiled(designs, Lp, todo, model, options, res, min_cell_deg, initi
     res.pose[todo[proven]] = pose[proven]
 
 
-def _sampled_transmission(designs, todo, model, options: Options, res, lengths=None, margin_deg=0.0):
-    """Designs ``todo`` whose sampled μ falls below μ_min fail at the first such pose (of the
-    first such angle; proven; no failing cell).  Only those with a μ below μ_min − ``margin_deg``
-    are judged; returns which of ``todo`` were."""
+def _sampled_transmission(designs, todo, model, options: Options, res, lengths=None):
+    """Designs ``todo`` whose sampled μ falls below μ_min fail there (proven; no failing cell)."""
     from .transmission import transmission_angles
 
     if not len(todo):
-        return np.zeros(0, bool)
+        return
     poses = sweep_poses(model)
     mu = transmission_angles(designs[todo], poses, model, None if lengths is None else (lengths[0][todo], lengths[1][todo]))
     mu_min_deg = options.mu_min_deg
-    judged = np.any([(mu[x] < mu_min_deg - margin_deg).any(axis=1) for x in options.mu_angles], axis=0)
-    pending = judged.copy()
+    keep = np.ones(len(todo), bool)
     for x in options.mu_angles:
         low = mu[x] < mu_min_deg
-        for j in np.flatnonzero(low.any(axis=1) & pending):
+        for j in np.flatnonzero(low.any(axis=1) & keep):
             i = todo[j]
             p = int(np.argmax(low[j]))
             res.failing[i], res.proven[i] = f"transmission_{x}", True
             res.pose[i] = np.degrees(poses[p])
             res.violation[i] = max(MIN_VIOLATION, float(np.sum(np.maximum(mu_min_deg - mu[x][j], 0.0))) / 90.0)
             res.cell[i] = np.nan
-            pending[j] = False
-    return judged
+            keep[j] = False
 
 
 def _take(owner, cells, per_round):
