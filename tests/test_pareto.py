@@ -143,7 +143,7 @@ def test_hypervolume_and_knee_on_a_known_front():
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="not met on the shipped model (calibrated with the transmission "
-                   "requirement): at seed 1 NSGA-II reaches 95.6 % and MO-BBBC 93.4 % of the GA's 61.59 N·mm "
+                   "requirement): at seed 1 NSGA-II reaches 95.6 % and MO-BBBC 94.4 % of the GA's 61.59 N·mm "
                    "(docs/pareto.md); it held on the earlier model")
 @pytest.mark.parametrize("algorithm", ["nsga2", "mobbbc"])
 def test_max_magnitude_end_reaches_98_percent_of_the_single_objective_optimum(algorithm):
