@@ -5,15 +5,18 @@ sweep; a design that fails a sampled pose is certainly infeasible and keeps its 
 violation).  Each sampled-feasible design is then checked on cells that cover the pose
 domain: second-order Taylor enclosures of every constraint over a cell (:mod:`.enclosure`) decide
 it as holding, failing or undecided (:mod:`.constraints`); undecided cells are bisected down
-to ``min_cell_deg``; a cell still undecided there counts as failing.  A design is
-*certified* when every cell of a cover holds every constraint.  Under a transmission
-constraint, a design the cells do not certify whose μ falls below μ_min at a sampled pose
-fails there (a certified design cannot: the cells cover the sampled poses).
+to ``min_cell_deg``; a cell still undecided there counts as failing.  Two cells that hold
+the torque ratio with opposite signs of τ_PIP prove a failure between them (the sign
+reversal of docs/certified.md).  A design is *certified* when every cell of a cover holds
+every constraint.  Under a transmission constraint, a design the cells do not certify whose
+μ falls below μ_min at a sampled pose fails there (a certified design cannot: the cells
+cover the sampled poses).
 
 The graded violation is 0 exactly when certified; for a sampled-feasible design that is not
 certified it is the sum, over the failing and undecided cells of the round in which it
-failed, of (cell's share of the domain) × (sum of its constraints' deficits), and at least
-``MIN_VIOLATION``, so Deb's rules rank it after every certified design and before most
+failed, of (cell's share of the domain) × (sum of its constraints' deficits), plus for a sign
+reversal the smaller of the two signs' Σ share × |sense| over the cells held so far, and at
+least ``MIN_VIOLATION``, so Deb's rules rank it after every certified design and before most
 sampled-infeasible ones.
 """
 from __future__ import annotations
@@ -57,7 +60,8 @@ class CertifiedResult:
     magnitude: np.ndarray            # |τ| at the closed pose (the objective; sampled)
     failing: np.ndarray              # name of the failing constraint, "" if certified
     proven: np.ndarray               # the failure is proven (sampled or interval), not only undecided
-    cell: np.ndarray                 # (N, 4) degrees: the failing or undecided cell (NaN if none)
+    cell: np.ndarray                 # (N, 4) degrees: the failing or undecided cell, or the box of a
+                                     # sign reversal (NaN if none)
     pose: np.ndarray                 # (N, 2) degrees: a pose that violates (NaN if none is known)
     cells: np.ndarray                # cells enclosed per design (0 where a sampled pose of the kernel fails)
 
