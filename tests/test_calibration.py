@@ -289,7 +289,6 @@ def test_default_calibration_reproduces_the_shipped_model():
 # --- the shipped model's transmission requirement, and the earlier model without it ------------
 
 
-
 def test_shipped_model_keeps_its_transmission_and_the_published_magnitudes():
     from uhex.problem.formulation import load_formulation
 

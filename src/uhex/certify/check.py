@@ -271,11 +271,12 @@ def _bisect(todo, model, res, status_of, min_cell_deg, initial_cell_deg, max_cel
         deficit = np.sum([status[k][2] for k in status], axis=0)
         small = cell_size(cells) <= min_cell_deg * (1 + 1e-9)
         bad = fails | (~holds & (small | (res.cells[owner] > max_cells)))
-        senses.add(owner[holds], cells[holds], cell_area_fraction(cells[holds], model), status["torque_ratio"][3][holds])
+        share = cell_area_fraction(cells, model)
+        senses.add(owner[holds], cells[holds], share[holds], status["torque_ratio"][3][holds])
         reversed_ = senses.both & sign_reversal
         failed = np.unique(np.r_[owner[bad], owner[reversed_[owner]]])
         if len(failed):
-            _record_failures(model, res, failed, owner, cells, status, fails, bad, deficit, status_of,
+            _record_failures(res, failed, owner, cells, share, status, fails, bad, deficit, status_of,
                              senses, reversed_)
         undecided = ~np.isin(owner, failed) & ~holds
         kids, k = split(cells[undecided], model.sweep_mode)
@@ -314,9 +315,10 @@ class _Senses:
         return np.array([min(a0, a1), max(b0, b1), min(c0, c1), max(d0, d1)])
 
 
-def _record_failures(model, res, failed, owner, cells, status, fails, bad, deficit, status_of, senses, reversed_):
-    """For each design that failed this round: its violation, failing constraint, cell and pose."""
-    weight = cell_area_fraction(cells, model) * deficit
+def _record_failures(res, failed, owner, cells, share, status, fails, bad, deficit, status_of, senses, reversed_):
+    """For each design that failed this round: its violation, failing constraint, cell and pose
+    (``share``: each cell's share of the domain)."""
+    weight = share * deficit
     measure = np.zeros(len(res.violation))
     np.add.at(measure, owner[bad], weight[bad])
     for i in failed:

@@ -216,18 +216,14 @@ def _certificate_text(r: dict, cert: dict) -> str:
     """'verdict certified (certified)' or 'verdict NOT CERTIFIED: transmission_G fails at MCP 80°, PIP 90° …'."""
     if cert["certified"]:
         return f"verdict certified ({r['formulation']}): every constraint holds at every pose of the motion"
-    where = ""
-    if cert["pose_deg"] is not None:
-        where = f" at MCP {cert['pose_deg'][0]:.4g}°, PIP {cert['pose_deg'][1]:.4g}°"
-    if cert["cell_deg"] is not None:
-        c = cert["cell_deg"]
-        where += f" (cell MCP {c[0]:.4g}–{c[1]:.4g}°, PIP {c[2]:.4g}–{c[3]:.4g}°)"
+    pose, cell = cert["pose_deg"], cert["cell_deg"]
+    cell_text = "" if cell is None else f"MCP {cell[0]:.4g}–{cell[1]:.4g}°, PIP {cell[2]:.4g}–{cell[3]:.4g}°"
     how = "fails" if cert["proven"] else "cannot be proven"
-    if cert["proven"] and cert["pose_deg"] is None and cert["cell_deg"] is not None:  # docs/certified.md, "Sign reversal"
-        c = cert["cell_deg"]
-        how = "fails somewhere"
-        where = (f" in the cell MCP {c[0]:.4g}–{c[1]:.4g}°, PIP {c[2]:.4g}–{c[3]:.4g}° "
-                 "(the torques reverse sign there, so they vanish)")
+    if cert["proven"] and pose is None and cell is not None:  # a sign reversal (docs/certified.md)
+        how, where = "fails somewhere", f" in the cell {cell_text} (the torques reverse sign there, so they vanish)"
+    else:
+        where = "" if pose is None else f" at MCP {pose[0]:.4g}°, PIP {pose[1]:.4g}°"
+        where += "" if cell is None else f" (cell {cell_text})"
     if "finger" in cert:
         how += f" on finger {cert['finger']}"
     sampled = "sampled-feasible" if cert["sampled_feasible"] else "sampled-infeasible"  # on its finger
