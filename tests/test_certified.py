@@ -398,3 +398,107 @@ def test_the_product_by_a_constant_dual_is_the_general_product_bit_for_bit():
             w[rng.integers(0, 21)] = np.nan if i % 20 == 0 else np.inf
         got, want = both(float(rng.normal() * 10.0 ** rng.integers(-4, 4)), float(abs(rng.normal()) * 1e-12), w)
         assert np.array_equal(np.array(got), np.array(want), equal_nan=True), i
+
+
+def test_each_lane_operation_is_the_one_cell_operation_bit_for_bit():
+    """The tape's operations on LANES cells at once give every lane the one-cell result: on
+    random duals with magnitudes over 16 decades, operands that are not positive (NaN from √
+    and 1/x), near-zero ones (fapply's linear fit), and NaN and ∞ coefficients (cmul's general
+    product)."""
+    pytest.importorskip("numba")
+    from numba import njit
+
+    from uhex.certify import numba_enclosure as one
+    from uhex.certify import numba_lanes as lanes
+
+    @njit
+    def by_one_cell(op, a, b, s):
+        if op == lanes.ADD:
+            return one.add(a, b)
+        if op == lanes.SUB:
+            return one.sub(a, b)
+        if op == lanes.NEG:
+            return one.neg(a)
+        if op == lanes.SCALE:
+            return one.scale(a, s)
+        if op == lanes.MUL:
+            return one.mul(a, b)
+        if op == lanes.CMUL:
+            return one.cmul(a, b)
+        if op == lanes.SQRT_:
+            return one.sqrt(a)
+        return one.recip(a)
+
+    @njit
+    def as_dual(w):
+        return ((w[0], w[1], w[2], w[3], w[4], w[5], w[6]), (w[7], w[8], w[9], w[10], w[11], w[12], w[13]),
+                (w[14], w[15], w[16], w[17], w[18], w[19], w[20]))
+
+    @njit
+    def compare(op, A, B, s, rows, n_slots):
+        S = np.zeros(n_slots * lanes.DUAL)
+        for l in range(lanes.LANES):
+            lanes._put(S, lanes.LP, l, as_dual(A[l]))
+            lanes._put(S, lanes.BC, l, as_dual(B[l]))
+            S[lanes._at(lanes.SCALES) + np.uint64(lanes.FACTORS.index("Lp") * lanes.LANES + l)] = s[l]
+        lanes.run(S, rows)
+        same = 0
+        for l in range(lanes.LANES):
+            got, want = lanes._dual(S, n_slots - 1, l), by_one_cell(op, as_dual(A[l]), as_dual(B[l]), s[l])
+            ok = True
+            for k in range(3):
+                for c in range(7):
+                    x, y = got[k][c], want[k][c]
+                    ok = ok and ((x == y and np.signbit(x) == np.signbit(y)) or (x != x and y != y))
+            same += 1 if ok else 0
+        return same
+
+    rng = np.random.default_rng(31)
+    n = len(lanes.INPUTS)
+    for op in range(8):
+        b = lanes.FACTORS.index("Lp") if op == lanes.SCALE else lanes.BC
+        rows = np.array([[op, n, lanes.LP, b]], dtype=np.int64)
+        for trial in range(300):
+            A = rng.normal(size=(lanes.LANES, 21)) * 10.0 ** rng.integers(-8, 8, (lanes.LANES, 21))
+            B = rng.normal(size=(lanes.LANES, 21)) * 10.0 ** rng.integers(-8, 8, (lanes.LANES, 21))
+            A[:, [6, 13, 20]], B[:, [6, 13, 20]] = np.abs(A[:, [6, 13, 20]]), np.abs(B[:, [6, 13, 20]])
+            if op == lanes.CMUL:  # a constant dual: only c0 and e
+                A[:, 1:6], A[:, 7:] = 0.0, 0.0
+            if trial % 3 == 0:   # operands near zero and just above (√ and 1/x take the linear fit or NaN)
+                A[:, 0] = np.abs(A[:, 0]) * 10.0 ** rng.integers(-3, 3, lanes.LANES)
+                A[:, 1:6] *= 1e-3 * np.abs(A[:, :1])
+            if trial % 7 == 0:
+                B[rng.integers(0, lanes.LANES), rng.integers(0, 21)] = np.nan if trial % 2 else np.inf
+            s = rng.normal(size=lanes.LANES) * 10.0 ** rng.integers(-4, 4, lanes.LANES)
+            assert compare(op, A, B, s, rows, n + 1) == lanes.LANES, (op, trial)
+
+
+def test_a_cells_verdict_does_not_depend_on_its_neighbours_in_a_batch(monkeypatch):
+    """Cells are judged LANES at a time; the same cells in another order and batch (and a last
+    batch that is not full) get the same bits, on designs with dead points and artefacts."""
+    pytest.importorskip("numba")
+    from uhex.certify import numba_enclosure
+
+    monkeypatch.setenv("UHEX_BACKEND", "numba")
+    rng = np.random.default_rng(13)
+    designs = np.vstack([_sampled_feasible(8, 6), published_designs(), design_vector(ARTEFACT_1154),
+                         DEAD_POINT_DESIGNS])
+    owner = rng.integers(0, len(designs), 1003)
+    a, c, w = rng.uniform(0, 79, len(owner)), rng.uniform(0, 89, len(owner)), rng.uniform(0, 8, len(owner))
+    cells = np.stack([a, np.minimum(a + w, 80), c, np.minimum(c + w, 90)], axis=1)
+    perm = rng.permutation(len(owner))[:-5]
+    from uhex.certify.check import cell_judge
+
+    for options in (Options(), Options(ratio_on="direction", mu_min_deg=2.0, mu_angles=("B", "J", "G", "A"))):
+        status = cell_judge(designs, np.full(len(designs), MODEL.Lp), MODEL, options)
+        ref, got = status(owner, cells), status(owner[perm], cells[perm])
+        for k in ref:
+            for x, y in zip(ref[k], got[k]):
+                x, y = np.ascontiguousarray(np.asarray(x)[perm]), np.ascontiguousarray(y)
+                assert np.array_equal(x.view(np.uint8), y.view(np.uint8)), k
+    ref = numba_enclosure.enclose(designs[owner], cells, MODEL)
+    got = numba_enclosure.enclose(designs[owner[perm]], cells[perm], MODEL)
+    for k in ref:
+        r, g = ((ref[k].c, ref[k].e), (got[k].c, got[k].e)) if k != "psi" else (ref[k], got[k])
+        for x, y in zip(r, g):
+            assert np.array_equal(np.ascontiguousarray(x[perm]).view(np.uint8), np.ascontiguousarray(y).view(np.uint8)), k

@@ -5,7 +5,7 @@ The numpy loop runs every design's rounds together and pays Python's overhead at
 smaller batches.  A design's rounds depend on no other design, so here each design runs its
 own rounds to the end on one thread (``prange`` over designs), with the same rounds as the
 numpy loop: the same cells in the same order, the same cell kernel
-(:func:`.numba_enclosure._judge_cell`), the same sums in the same order.  The result is
+(:mod:`.numba_lanes`, a round's cells in batches of its lanes), the same sums in the same order.  The result is
 therefore the numpy loop's field by field, whatever the number of threads (the tests hold it
 to that).
 """
@@ -15,8 +15,8 @@ import numpy as np
 from numba import njit, prange
 
 from ..model.constants import ModelConstants
-from .numba_enclosure import (OPTS, STATUS, _judge_cell, _seed_partials, constants_of_rows, judged, model_vector,
-                              window_limits)
+from .numba_enclosure import OPTS, STATUS, _seed_partials, constants_of_rows, judged, model_vector, window_limits
+from .numba_lanes import DUAL, LANES, construction, fill_design, judge_cells_of_one_design
 
 #: The kind of a design's outcome in :func:`bisect` (NONE: certified).
 NONE, FAILS, UNDECIDED = 0, 1, 2
@@ -66,16 +66,19 @@ def _hull(a, b, out):
 
 @njit(**OPTS)
 def _design(x, k, Lp, start, mv, dseed, limits, threshold, torque, actuator, columns, grid, m_max, p_max,
-            min_cell, max_cells, per_round, reversal, out_cell, out_pose, out_col):
+            min_cell, max_cells, per_round, reversal, tape, n_slots, outs, out_cell, out_pose, out_col):
     """One design's bisection; returns (kind, cells enclosed, measure) and fills out_*."""
     n_col = len(STATUS)
+    scratch = np.zeros(n_slots * DUAL)   # the tape's slots; every lane holds this design
+    for lane in range(LANES):
+        fill_design(scratch, lane, x, k, Lp, mv)
     pool = start.copy()
     n = start.shape[0]
     holds = np.zeros((n, n_col), np.bool_)
     fails = np.zeros((n, n_col), np.bool_)
     deficit = np.zeros((n, n_col))
     sense = np.zeros(n)
-    centre = np.zeros(4)
+    centre = np.zeros((1, 4))
     used = 0
     # Cells held with τ_PIP > 0 and < 0 so far: their measure (share × depth) and the last one.
     held_pos, held_neg = 0.0, 0.0
@@ -101,9 +104,9 @@ def _design(x, k, Lp, start, mv, dseed, limits, threshold, torque, actuator, col
         for i in range(n):
             if now[i]:
                 rows[j] = i
-                _judge_cell(x, k, pool[i], mv, Lp, dseed, limits, threshold, torque, actuator, holds, fails,
-                            deficit, sense, j)
                 j += 1
+        judge_cells_of_one_design(scratch, tape, outs, k, pool, rows, m, dseed, limits, threshold, torque, actuator,
+                                  holds, fails, deficit, sense, 0)
         used += m
         # Which cells hold, fail, or stay undecided (bad: failing, or undecided at the limit).
         any_bad = False
@@ -155,14 +158,14 @@ def _design(x, k, Lp, start, mv, dseed, limits, threshold, torque, actuator, col
                 out_cell[q] = box[q]
             out_col[0] = _first(columns, holds[r], False)
             # An undecided cell at the finest size: a proven violation at its centre?
-            centre[0] = centre[1] = 0.5 * (box[0] + box[1])
-            centre[2] = centre[3] = 0.5 * (box[2] + box[3])
-            _judge_cell(x, k, centre, mv, Lp, dseed, limits, threshold, torque, actuator, holds, fails, deficit,
-                        sense, 0)
+            centre[0, 0] = centre[0, 1] = 0.5 * (box[0] + box[1])
+            centre[0, 2] = centre[0, 3] = 0.5 * (box[2] + box[3])
+            judge_cells_of_one_design(scratch, tape, outs, k, centre, np.zeros(1, np.int64), 1, dseed, limits,
+                                      threshold, torque, actuator, holds, fails, deficit, sense, 0)
             for c_ in columns:
                 if fails[0, c_]:
                     out_col[1] = c_
-                    out_pose[0], out_pose[1] = centre[0], centre[2]
+                    out_pose[0], out_pose[1] = centre[0, 0], centre[0, 2]
                     break
             return UNDECIDED, used, measure
         # The next pool: the undecided cells' children, then the cells that waited.
@@ -195,12 +198,13 @@ def _first(columns, flags, want):
 
 @njit(parallel=True, **OPTS)
 def _bisect_all(designs, consts, lps, todo, start, mv, dseed, limits, threshold, torque, actuator, columns, grid,
-                m_max, p_max, min_cell, max_cells, per_round, reversal, kind, used, measure, cell, pose, col):
+                m_max, p_max, min_cell, max_cells, per_round, reversal, tape, n_slots, outs, kind, used, measure, cell,
+                pose, col):
     for t in prange(len(todo)):
         d = todo[t]
         kind[t], used[t], measure[t] = _design(
             designs[d], consts[d], lps[d], start, mv, dseed, limits, threshold, torque, actuator, columns, grid,
-            m_max, p_max, min_cell, max_cells, per_round, reversal, cell[t], pose[t], col[t])
+            m_max, p_max, min_cell, max_cells, per_round, reversal, tape, n_slots, outs, cell[t], pose[t], col[t])
 
 
 def bisect(designs, Lp, model: ModelConstants, options, todo, start, min_cell_deg: float, max_cells: int,
@@ -220,10 +224,11 @@ def bisect(designs, Lp, model: ModelConstants, options, todo, start, min_cell_de
     kind, used, measure = np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m)
     cell, pose, col = np.full((m, 4), np.nan), np.full((m, 2), np.nan), np.full((m, 2), -1, np.int64)
     m_max, p_max = model.closed_pose_deg
+    tape = construction(bool(torque), bool(actuator))
     _bisect_all(designs, constants_of_rows(designs, model, todo), Lp, todo, np.ascontiguousarray(start, dtype=float),
                 model_vector(model), _seed_partials(model), window_limits(model),
                 float(threshold), torque, actuator, np.asarray(columns, dtype=np.int64), model.sweep_mode == "grid",
                 float(m_max), float(p_max), float(min_cell_deg), int(max_cells), int(per_round), bool(reversal),
-                kind, used, measure, cell, pose, col)
+                tape.rows, tape.n_slots, tape.outputs, kind, used, measure, cell, pose, col)
     name = np.array([""] + list(STATUS), dtype=object)
     return kind, used, measure, cell, pose, name[col[:, 0] + 1], name[col[:, 1] + 1]

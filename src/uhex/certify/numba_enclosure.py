@@ -1,25 +1,25 @@
-"""The compiled enclosures: :func:`uhex.certify.enclosure.enclose`, one cell at a time, in numba.
+"""The compiled enclosures: :func:`uhex.certify.enclosure.enclose` in numba.
 
-Long because it repeats, scalar by scalar, the Taylor-dual arithmetic of :mod:`.taylor` and
-the construction of :mod:`.enclosure` (the same operations, the same rounding allowances, in
-the same order), so that a cell costs microseconds instead of the numpy path's ~150 µs.
-Each cell's results are written to its own rows of a preallocated output (``prange`` over
-cells), so the result does not depend on the number of threads.  The tests hold it to the
-numpy path.
+Long because it repeats, scalar by scalar, the Taylor-dual arithmetic of :mod:`.taylor` (the
+same operations, the same rounding allowances, in the same order), so that a cell costs
+microseconds instead of the numpy path's ~150 µs.  Each cell's results are written to its own
+rows of a preallocated output (``prange`` over batches of cells), so the result does not
+depend on the number of threads.  The tests hold it to the numpy path.
 
-Two entry points share one construction (:func:`_construct`): :func:`enclose` writes every
-quantity's forms out (as the numpy path returns them), and :func:`cell_status`, what the
-bisection calls, decides each constraint on the cell inside the compiled loop from only the
+The construction itself runs on batches of cells in :mod:`.numba_lanes` (these operations, one
+SIMD lane per cell).  Two entry points share it: :func:`enclose` writes every
+quantity's forms out (as the numpy path returns them), and :func:`cell_status` decides each
+constraint on the cell inside the compiled loop from only the
 forms that decide it (values of the closures and windows, two partials for the ratio), as
 :func:`.constraints.constraint_status` does on :func:`enclose`'s forms, bit for bit.  The
 design's pose-independent duals (BK², ρ², the rotation-scaling A, …) are computed once per
 design (:func:`design_constants`), not at every cell; a product with one of them
 (:func:`cmul`) skips the products with its zero coefficients, which add exact zeros.
-:mod:`.numba_bisection` runs the bisection itself on :func:`_judge_cell`.
+:mod:`.numba_bisection` runs the bisection itself on :func:`.numba_lanes.judge_cells_of_one_design`.
 
 A form is a tuple (c0, c_m, c_p, c_mm, c_mp, c_pp, e); a Taylor dual a 3-tuple of forms (the
 value, then the partial along each of the two seeds of :func:`.enclosure.seed_directions`).
-Tuples live on the stack, so a cell allocates nothing.
+Tuples live on the stack; the batches of :mod:`.numba_lanes` keep theirs in one scratch array.
 """
 from __future__ import annotations
 
@@ -100,7 +100,7 @@ def frange_hi(a):
     return hi + (abs(hi) * W + TINY)
 
 
-@njit(**OPTS)
+@njit(**FORM_OPTS)
 def _power(k, p, t):
     """k·t^p for the four (k, p) of :data:`.taylor.POWERS`, by √ and ÷ (as :func:`.taylor.power`)."""
     if p == 0.5:
@@ -129,13 +129,14 @@ def chebyshev(k, p, lo, hi):
     return alpha, 0.5 * (d_lo + d_hi), 0.5 * (d_hi - d_lo) + W * scale + TINY
 
 
-@njit(**OPTS)
-def fapply(a, k, p):
-    """k·t^p of a form t, as :func:`.taylor._apply` (the narrower of Taylor and linear fit); NaN unless t > 0."""
+@njit(**FORM_OPTS)
+def ftaylor(a, k, p):
+    """The Taylor branch of :func:`fapply`: (its form, whether fapply returns it).
+
+    fapply returns this form exactly when t > 0 on the cell and the Lagrange term is no larger
+    than the quadratic one; otherwise (False) only :func:`fapply` itself decides.  Branch-free
+    but for ``p`` (a constant), so a loop over cells of it vectorises."""
     lo = frange_lo(a)
-    if not lo > 0.0:
-        return (np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan)
-    hi = max(frange_hi(a), lo)
     t0 = a[0]
     g0 = _power(k, p, t0)
     g1 = p * g0 / t0
@@ -150,8 +151,20 @@ def fapply(a, k, p):
              + W * (abs(g0) + abs(g1) * bound + abs(g2) * b2 + b3) + TINY)
     taylor = (g0, g1 * d[1] + g2 * dd[1], g1 * d[2] + g2 * dd[2], g1 * d[3] + g2 * dd[3],
               g1 * d[4] + g2 * dd[4], g1 * d[5] + g2 * dd[5], t_err)
-    if b3 <= abs(g2) * b2:
+    return taylor, (lo > 0.0) and (b3 <= abs(g2) * b2)
+
+
+@njit(**OPTS)
+def fapply(a, k, p):
+    """k·t^p of a form t, as :func:`.taylor._apply` (the narrower of Taylor and linear fit); NaN unless t > 0."""
+    lo = frange_lo(a)
+    if not lo > 0.0:
+        return (np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan)
+    taylor, quick = ftaylor(a, k, p)
+    if quick:
         return taylor
+    hi = max(frange_hi(a), lo)
+    t_err = taylor[6]
     alpha, beta, delta = chebyshev(k, p, lo, hi)
     l_err = abs(alpha) * a[6] + delta + W * (abs(alpha) * fmag(a) + abs(beta))
     linear = (a[0] * alpha + beta, a[1] * alpha, a[2] * alpha, a[3] * alpha, a[4] * alpha, a[5] * alpha, l_err)
@@ -270,14 +283,7 @@ def cos_sin(th):
     return ((cv, fmul(ms, th[1]), fmul(ms, th[2])), (sv, fmul(cv, th[1]), fmul(cv, th[2])))
 
 
-@njit(**OPTS)
-def _store(out, i, q, a):
-    for k in range(3):
-        for c in range(N_COEF + 1):
-            out[i, q, k, c] = a[k][c]
-
-
-# --- the construction over one cell ---------------------------------------------------------
+# --- the design's constants ------------------------------------------------------------------
 #: The design's pose-independent duals, computed once per design (:func:`_constants`); a
 #: constant dual has zero partials and a value form (c0, 0, 0, 0, 0, 0, e), kept as (c0, e).
 CONSTANTS = ("BK2", "rho2", "inv_rho2", "a11", "a12", "GH2", "FG2", "inv_BK2", "inv_GF2", "r", "AH2")
@@ -328,87 +334,10 @@ def design_constants(designs: np.ndarray, model: ModelConstants) -> np.ndarray:
 
 
 @njit(**OPTS)
-def _construct(x, k, cell, mv, Lp, dseed):
-    """Steps 3–5 of the construction over one cell (see :func:`.enclosure.enclose`).
-
-    ``k``: the design's constants (:func:`_constants`, as (c0, e) rows).  Returns the duals
-    d1, d2, d3, c1, c2, gx, gy (g = G − H).
-    """
-    BC, CD, CI = x[0], x[1], x[7]
-    Kx, Ky, Hx, Hy = mv[0], mv[1], mv[4], mv[5]
-    s1, s2, s3 = mv[7], mv[8], mv[9]
-    d2r = math.pi / 180.0
-    m_c, m_r = (0.5 * (cell[0] + cell[1])) * d2r, (0.5 * (cell[1] - cell[0])) * d2r
-    p_c, p_r = (0.5 * (cell[2] + cell[3])) * d2r, (0.5 * (cell[3] - cell[2])) * d2r
-    cos1, sin1 = cos_sin(angle(-m_c, -m_r, 0.0, dseed[0]))
-    cos2, sin2 = cos_sin(angle(-(m_c + p_c), -m_r, -p_r, dseed[1]))
-    cosP, sinP = cos_sin(angle(p_c, 0.0, p_r, dseed[2]))
-    cBC, cCD, cCI = const(BC), const(CD), const(CI)
-    BK2, rho2, a11, a12 = _unpair(k[I_BK2]), _unpair(k[I_RHO2]), _unpair(k[I_A11]), _unpair(k[I_A12])
-    GH2, FG2 = _unpair(k[I_GH2]), _unpair(k[I_FG2])
-
-    kn = add(scale(sin1, -Kx), scale(cos1, Ky))
-    ke = add(scale(cos1, Kx), scale(sin1, Ky))
-    t = sub(cCI, kn)
-    d1 = sub(BK2, mul(t, t))
-    c1 = add(add(ke, scale(sqrt(d1), s1)), cBC)
-    m = sub(sub(const(Lp), c1), cCD)
-    t = sub(mul(m, sinP), cmul(cCI, cosP))
-    d2 = sub(rho2, mul(t, t))
-    c2 = add(neg(add(mul(m, cosP), cmul(cCI, sinP))), scale(sqrt(d2), s2))
-    t = add(c1, cCD)
-    Dx = sub(mul(t, cos1), cmul(cCI, sin1))
-    Dy = add(mul(t, sin1), cmul(cCI, cos1))
-    vx = sub(add(scale(cos1, Lp), mul(c2, cos2)), Dx)
-    vy = sub(add(scale(sin1, Lp), mul(c2, sin2)), Dy)
-    dx = sub(sub(add(Dx, cmul(a11, vx)), cmul(a12, vy)), const(Hx))
-    dy = sub(add(add(Dy, cmul(a12, vx)), cmul(a11, vy)), const(Hy))
-    dist2 = add(mul(dx, dx), mul(dy, dy))
-    kk = scale(sub(add(dist2, GH2), FG2), 0.5)
-    d3 = sub(cmul(GH2, dist2), mul(kk, kk))
-    root3 = scale(sqrt(d3), s3)
-    inv_dist2 = recip(dist2)
-    gx = mul(sub(mul(kk, dx), mul(root3, dy)), inv_dist2)
-    gy = mul(add(mul(kk, dy), mul(root3, dx)), inv_dist2)
-    return d1, d2, d3, c1, c2, gx, gy
-
-
-@njit(**OPTS)
-def _actuator(k, gx, gy, mv):
-    """Step 6: the actuator's vector O→A and the bell-crank arm H→A (duals)."""
-    r = _unpair(k[I_R])
-    ahx, ahy = cmul(r, gy), neg(cmul(r, gx))
-    return add(ahx, const(mv[4] - mv[2])), add(ahy, const(mv[5] - mv[3])), ahx, ahy
-
-
-@njit(**OPTS)
 def _psi(gx, gy):
     """ψ' · GH² = g_x·g_y' − g_y·g_x' along each seed (component 0 unused)."""
     mgy = fneg(gy[0])
     return (Z, fadd(fmul(gx[0], gy[1]), fmul(mgy, gx[1])), fadd(fmul(gx[0], gy[2]), fmul(mgy, gx[2])))
-
-
-@njit(**OPTS)
-def _cell(x, k, cell, mv, Lp, dseed, out, i):
-    """The forms of every quantity over one cell (see :func:`.enclosure.enclose`) into out[i]."""
-    d1, d2, d3, c1, c2, gx, gy = _construct(x, k, cell, mv, Lp, dseed)
-    oax, oay, ahx, ahy = _actuator(k, gx, gy, mv)
-    l2 = add(mul(oax, oax), mul(oay, oay))
-    cross = sub(mul(oax, ahy), mul(oay, ahx))
-    _store(out, i, 0, mul(d1, _unpair(k[I_INV_BK2])))
-    _store(out, i, 1, mul(d2, _unpair(k[I_INV_RHO2])))
-    _store(out, i, 2, mul(d3, _unpair(k[I_INV_GF2])))
-    _store(out, i, 3, mul(mul(cross, cross), recip(mul(l2, _unpair(k[I_AH2])))))
-    _store(out, i, 4, c1)
-    _store(out, i, 5, c2)
-    _store(out, i, 6, sqrt(l2))
-    _store(out, i, 7, _psi(gx, gy))
-
-
-@njit(parallel=True, **OPTS)
-def _cells(designs, consts, cells, mv, lps, dseed, out):
-    for i in prange(cells.shape[0]):
-        _cell(designs[i], consts[i], cells[i], mv, lps[i], dseed, out, i)
 
 
 def model_vector(model: ModelConstants) -> np.ndarray:
@@ -424,11 +353,15 @@ def _seed_partials(model: ModelConstants) -> np.ndarray:
 
 def enclose(designs: np.ndarray, cells: np.ndarray, model: ModelConstants, Lp=None) -> dict:
     """The same enclosures as :func:`uhex.certify.enclosure.enclose` (``Lp`` per row as there), compiled."""
+    from .numba_lanes import construction, enclose_cells
+
     n = len(cells)
     out = np.zeros((n, len(QUANTITIES), 3, N_COEF + 1))
     designs = np.ascontiguousarray(designs, dtype=float)
-    _cells(designs, design_constants(designs, model), np.ascontiguousarray(cells, dtype=float),
-           model_vector(model), row_lengths(Lp, model, n), _seed_partials(model), out)
+    tape = construction(torque=True, actuator=True, everything=True)
+    enclose_cells(designs, design_constants(designs, model), np.ascontiguousarray(cells, dtype=float),
+                  model_vector(model), row_lengths(Lp, model, n), _seed_partials(model), tape.rows, tape.n_slots,
+                  tape.outputs, out)
     enc = {q: TaylorDual(out[:, j, :, :N_COEF], out[:, j, :, N_COEF]) for j, q in enumerate(QUANTITIES)}
     psi = enc.pop("psi")
     enc["psi"] = (psi.c[:, 1:], psi.e[:, 1:])
@@ -489,45 +422,6 @@ def _judge_ratio(a, b, holds, fails, deficit, sense, i, j):
     deficit[i, j] = _finite(np.nan if (below != below or above != above) else min(below, above))
 
 
-@njit(**OPTS)
-def _judge_cell(x, k, cell, mv, Lp, dseed, limits, threshold, torque, actuator, holds, fails, deficit, sense, i):
-    d1, d2, d3, c1, c2, gx, gy = _construct(x, k, cell, mv, Lp, dseed)
-    s = (fmul(d1[0], _unpair(k[I_INV_BK2])[0]), fmul(d2[0], _unpair(k[I_INV_RHO2])[0]), fmul(d3[0], _unpair(k[I_INV_GF2])[0]))
-    for j in range(3):
-        lo, hi = frange_lo(s[j]), frange_hi(s[j])
-        _judge(lo, hi, True, holds, fails, deficit, i, j)
-        _judge(_down(lo - threshold), _up(hi - threshold), False, holds, fails, deficit, i, 8 + j)
-    for j in range(2):
-        c = c1 if j == 0 else c2
-        lo, hi = frange_lo(c[0]), frange_hi(c[0])
-        low, high = limits[2 * j], limits[2 * j + 1]
-        _judge(_down(lo - low), _up(hi - low), False, holds, fails, deficit, i, 3 + 2 * j)
-        _judge(_down(high - hi), _up(high - lo), False, holds, fails, deficit, i, 4 + 2 * j)
-    if torque or actuator:
-        oax, oay, ahx, ahy = _actuator(k, gx, gy, mv)
-        l2 = add(mul(oax, oax), mul(oay, oay))
-        if torque:
-            l_OA = sqrt(l2)
-            _judge_ratio(l_OA[1], l_OA[2], holds, fails, deficit, sense, i, 7)
-        if actuator:
-            cross = fadd(fmul(oax[0], ahy[0]), fneg(fmul(oay[0], ahx[0])))
-            sA = fmul(fmul(cross, cross), fapply(fmul(l2[0], _unpair(k[I_AH2])[0]), RECIP[0], RECIP[1]))
-            _judge(_down(frange_lo(sA) - threshold), _up(frange_hi(sA) - threshold), False,
-                   holds, fails, deficit, i, 11)
-    if not torque:
-        psi = _psi(gx, gy)
-        _judge_ratio(psi[1], psi[2], holds, fails, deficit, sense, i, 7)
-
-
-@njit(parallel=True, **OPTS)
-def _judge_cells(designs, consts, owner, cells, mv, lps, dseed, limits, threshold, torque, actuator,
-                 holds, fails, deficit, sense):
-    for i in prange(cells.shape[0]):
-        d = owner[i]
-        _judge_cell(designs[d], consts[d], cells[i], mv, lps[d], dseed, limits, threshold, torque, actuator,
-                    holds, fails, deficit, sense, i)
-
-
 def cell_status(designs, consts, Lp, owner, cells, model: ModelConstants, torque: bool, threshold: float,
                 actuator: bool):
     """(holds, fails, deficit), each (n, len(STATUS)), of every constraint on cell i for design owner[i],
@@ -539,18 +433,20 @@ def cell_status(designs, consts, Lp, owner, cells, model: ModelConstants, torque
     ``consts``: :func:`design_constants` of ``designs``; ``Lp`` per design; ``threshold`` the
     transmission constraint's sin²μ_min (rounded up); ``actuator``: also judge μ_A.
     """
+    from .numba_lanes import construction, judge_cells
+
     n = len(cells)
     holds, fails = np.zeros((n, len(STATUS)), bool), np.zeros((n, len(STATUS)), bool)
     deficit, sense = np.zeros((n, len(STATUS))), np.zeros(n)
-    _judge_cells(designs, consts, np.ascontiguousarray(owner, dtype=np.int64), np.ascontiguousarray(cells, dtype=float),
-                 model_vector(model), Lp, _seed_partials(model), window_limits(model), float(threshold), bool(torque),
-                 bool(actuator),
-                 holds, fails, deficit, sense)
+    tape = construction(bool(torque), bool(actuator))
+    judge_cells(designs, consts, np.ascontiguousarray(owner, dtype=np.int64), np.ascontiguousarray(cells, dtype=float),
+                model_vector(model), Lp, _seed_partials(model), window_limits(model), float(threshold), bool(torque),
+                bool(actuator), tape.rows, tape.n_slots, tape.outputs, holds, fails, deficit, sense)
     return holds, fails, deficit, sense
 
 
 def window_limits(model: ModelConstants) -> np.ndarray:
-    """The slider windows (c1 lo, c1 hi, c2 lo, c2 hi) as :func:`_judge_cell` reads them."""
+    """The slider windows (c1 lo, c1 hi, c2 lo, c2 hi) as :func:`.numba_lanes.judge_lane` reads them."""
     return np.array([*model.c1_limits, *model.c2_limits], dtype=float)
 
 
