@@ -1,5 +1,8 @@
 """The compiled construction over a batch of cells: :data:`LANES` cells at once, in SIMD lanes.
 
+Long because it spells out, step by step, each operation's lane loop, the construction as a
+tape, the filling of its inputs and the judging of its outputs.
+
 :mod:`.numba_enclosure` defines the Taylor-dual arithmetic on one cell (forms as stack tuples).
 Here the same operations run on :data:`LANES` cells side by side, so that the CPU's vector
 units do them together: each dual of the construction is a *slot* of a flat scratch array,
@@ -7,8 +10,8 @@ its 3 forms × 7 coefficients each stored for the :data:`LANES` cells contiguous
 operation is a loop over the lanes that applies the one-cell operation of
 :mod:`.numba_enclosure` (``fmul``, ``fadd``, …) to each lane.  Every lane therefore gets the
 one-cell result bit for bit (the same operations in the same order; branches such as
-``fapply``'s run lane by lane); the tests hold it to the numpy path and to the one-cell
-product (``cmul``).
+``fapply``'s run lane by lane); the tests hold each lane operation to the one-cell one, a
+cell's verdict to its neighbours in a batch, and the whole to the numpy path.
 
 The construction (steps 3–6 of :func:`.enclosure.enclose`) is a *tape*: a list of rows
 (operation, result slot, operand slots) written once below by :func:`construction`, in the
@@ -253,7 +256,7 @@ DESIGN_ROWS = np.array([(SLOT[name], row) for name, row in (
     ("inv_BK2", I_INV_BK2), ("inv_rho2", I_INV_RHO2), ("inv_GF2", I_INV_GF2), ("AH2", I_AH2))], dtype=np.int64)
 
 
-class _Tape:
+class _Writer:
     """Writes the rows of a tape; each operation returns its result's slot."""
 
     def __init__(self):
@@ -303,7 +306,7 @@ def construction(torque: bool, actuator: bool, everything: bool = False) -> "Tap
     ``torque``: also l_OA (the ratio judged on its partials); ``actuator``: also the vectors O→A
     and H→A (μ_A); ``everything``: also the closures' and μ_A's sin² forms (:func:`enclose`).
     """
-    t = _Tape()
+    t = _Writer()
     cos1, sin1, cos2, sin2, cosP, sinP = (t[k] for k in ("cos1", "sin1", "cos2", "sin2", "cosP", "sinP"))
     cBC, cCD, cCI = t["BC"], t["CD"], t["CI"]
     kn = t.add(t.scale(sin1, "-Kx"), t.scale(cos1, "Ky"))
