@@ -270,29 +270,12 @@ class _Writer:
         self.next += 1
         return self.next - 1
 
-    def add(self, a, b):
-        return self._row(ADD, a, b)
-
-    def sub(self, a, b):
-        return self._row(SUB, a, b)
-
-    def neg(self, a):
-        return self._row(NEG, a)
-
     def scale(self, a, factor):
         return self._row(SCALE, a, FACTORS.index(factor))
 
-    def mul(self, a, b):
-        return self._row(MUL, a, b)
-
-    def cmul(self, a, b):
-        return self._row(CMUL, a, b)
-
-    def sqrt(self, a):
-        return self._row(SQRT_, a)
-
-    def recip(self, a):
-        return self._row(RECIP_, a)
+    # add(a, b), sub(a, b), mul(a, b), cmul(a, b), neg(a), sqrt(a), recip(a): each one row
+    add, sub, mul, cmul = (lambda self, a, b, op=op: self._row(op, a, b) for op in (ADD, SUB, MUL, CMUL))
+    neg, sqrt, recip = (lambda self, a, op=op: self._row(op, a) for op in (NEG, SQRT_, RECIP_))
 
 
 #: The results a tape makes (their slots in :class:`Tape`'s ``outputs``, 0 where not made).
