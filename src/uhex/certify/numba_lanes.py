@@ -23,6 +23,7 @@ loop per operation, not one per row of the tape, keeps the compile time in bound
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -283,11 +284,13 @@ OUTPUTS = ("d1", "d2", "d3", "c1", "c2", "gx", "gy", "ahx", "ahy", "oax", "oay",
            "sB", "sJ", "sG", "sA")
 
 
+@functools.lru_cache(maxsize=None)
 def construction(torque: bool, actuator: bool, everything: bool = False) -> "Tape":
     """Steps 3–6 of :func:`.enclosure.enclose` as a tape, in the order of the one-cell construction.
 
     ``torque``: also l_OA (the ratio judged on its partials); ``actuator``: also the vectors O→A
     and H→A (μ_A); ``everything``: also the closures' and μ_A's sin² forms (:func:`enclose`).
+    Written once per combination (cached; the tape is read, never changed).
     """
     t = _Writer()
     cos1, sin1, cos2, sin2, cosP, sinP = (t[k] for k in ("cos1", "sin1", "cos2", "sin2", "cosP", "sinP"))
