@@ -30,8 +30,9 @@ import numpy as np
 from numba import njit, prange, uint64
 
 from .numba_enclosure import (FORM_OPTS, I_A11, I_A12, I_AH2, I_BK2, I_FG2, I_GH2, I_INV_BK2, I_INV_GF2,
-                              I_INV_RHO2, I_R, I_RHO2, HALF_RSQRT, NEG_RECIP2, OPTS, RECIP, SQRT, Z, _down,
-                              _fmul_by_constant, _judge, _judge_ratio, _psi, _rounded, _up, angle, cos_sin, fadd,
+                              I_INV_RHO2, I_R, I_RHO2, HALF_RSQRT, NEG_RECIP2, OPTS, RECIP, SQRT, _down,
+                              _fmul_by_constant, _judge, _judge_ratio, _psi, _rounded, _unpair, _up, angle, const,
+                              cos_sin, fadd,
                               fapply, ftaylor, flin, fmul, fneg, fquad, frange_hi, frange_lo, fscale, mul)
 
 #: Cells per batch (8 doubles: one AVX-512 register, two AVX2 ones).
@@ -170,8 +171,9 @@ def _unary(S, value_k, value_p, factor_k, factor_p):
     for j in range(LANES):
         l = uint64(j)
         v = _get(S, A, 0, l)
-        g, g_quick = ftaylor(v, value_k, value_p)
-        f, f_quick = ftaylor(v, factor_k, factor_p)
+        lo = frange_lo(v)
+        g, g_quick = ftaylor(v, value_k, value_p, lo)
+        f, f_quick = ftaylor(v, factor_k, factor_p, lo)
         _set(S, O, 0, l, g)
         _set(S, F, 0, l, f)
         quick += 1 if (g_quick and f_quick) else 0
@@ -179,7 +181,8 @@ def _unary(S, value_k, value_p, factor_k, factor_p):
         for j in range(LANES):
             l = uint64(j)
             v = _get(S, A, 0, l)
-            if not (ftaylor(v, value_k, value_p)[1] and ftaylor(v, factor_k, factor_p)[1]):
+            lo = frange_lo(v)
+            if not (ftaylor(v, value_k, value_p, lo)[1] and ftaylor(v, factor_k, factor_p, lo)[1]):
                 _set(S, O, 0, l, fapply(v, value_k, value_p))
                 _set(S, F, 0, l, fapply(v, factor_k, factor_p))
     for j in range(LANES):
@@ -347,12 +350,6 @@ class Tape:
 
 # --- filling the inputs ---------------------------------------------------------------------------
 @njit(**OPTS)
-def _put_constant(S, slot, l, c, e):
-    """A constant dual ((c, 0, 0, 0, 0, 0, e), Z, Z) into lane l."""
-    _put(S, slot, l, ((c, 0.0, 0.0, 0.0, 0.0, 0.0, e), Z, Z))
-
-
-@njit(**OPTS)
 def fill_pose(S, l, cell, dseed):
     """Lane l's angles over its cell (degrees): cos and sin of φ1 = −q_MCP, φ2 = −(q_MCP + q_PIP), q_PIP."""
     d2r = math.pi / 180.0
@@ -372,17 +369,16 @@ def fill_pose(S, l, cell, dseed):
 @njit(**OPTS)
 def fill_design(S, l, x, k, Lp, mv):
     """Lane l's design: its lengths, Lp, the model's points, its constants k (:func:`.numba_enclosure._constants`)."""
-    _put_constant(S, BC, l, x[0], 0.0)
-    _put_constant(S, CD, l, x[1], 0.0)
-    _put_constant(S, CI, l, x[7], 0.0)
-    _put_constant(S, LP, l, Lp, 0.0)
-    _put_constant(S, HX, l, mv[4], 0.0)
-    _put_constant(S, HY, l, mv[5], 0.0)
-    _put_constant(S, OHX, l, mv[4] - mv[2], 0.0)
-    _put_constant(S, OHY, l, mv[5] - mv[3], 0.0)
+    _put(S, BC, l, const(x[0]))
+    _put(S, CD, l, const(x[1]))
+    _put(S, CI, l, const(x[7]))
+    _put(S, LP, l, const(Lp))
+    _put(S, HX, l, const(mv[4]))
+    _put(S, HY, l, const(mv[5]))
+    _put(S, OHX, l, const(mv[4] - mv[2]))
+    _put(S, OHY, l, const(mv[5] - mv[3]))
     for j in range(DESIGN_ROWS.shape[0]):
-        row = DESIGN_ROWS[j, 1]
-        _put_constant(S, DESIGN_ROWS[j, 0], l, k[row, 0], k[row, 1])
+        _put(S, DESIGN_ROWS[j, 0], l, _unpair(k[DESIGN_ROWS[j, 1]]))
     factors = (-mv[0], mv[1], mv[0], mv[7], mv[8], mv[9], 0.5, Lp)
     R = _at(SCALES)
     for f in range(len(FACTORS)):
@@ -398,9 +394,9 @@ def judge_lane(S, l, k, outs, limits, threshold, torque, actuator, holds, fails,
     (``torque``) or of ψ; μ_A from the value forms of the actuator's vectors (``actuator``).
     """
     u = uint64(l)
-    s = (fmul(_get(S, _at(outs[0]), 0, u), (k[I_INV_BK2, 0], 0.0, 0.0, 0.0, 0.0, 0.0, k[I_INV_BK2, 1])),
-         fmul(_get(S, _at(outs[1]), 0, u), (k[I_INV_RHO2, 0], 0.0, 0.0, 0.0, 0.0, 0.0, k[I_INV_RHO2, 1])),
-         fmul(_get(S, _at(outs[2]), 0, u), (k[I_INV_GF2, 0], 0.0, 0.0, 0.0, 0.0, 0.0, k[I_INV_GF2, 1])))
+    s = (fmul(_get(S, _at(outs[0]), 0, u), _unpair(k[I_INV_BK2])[0]),
+         fmul(_get(S, _at(outs[1]), 0, u), _unpair(k[I_INV_RHO2])[0]),
+         fmul(_get(S, _at(outs[2]), 0, u), _unpair(k[I_INV_GF2])[0]))
     for j in range(3):
         lo, hi = frange_lo(s[j]), frange_hi(s[j])
         _judge(lo, hi, True, holds, fails, deficit, i, j)
@@ -418,8 +414,8 @@ def judge_lane(S, l, k, outs, limits, threshold, torque, actuator, holds, fails,
         oax, oay = _get(S, _at(outs[9]), 0, u), _get(S, _at(outs[10]), 0, u)
         ahx, ahy = _get(S, _at(outs[7]), 0, u), _get(S, _at(outs[8]), 0, u)
         cross = fadd(fmul(oax, ahy), fneg(fmul(oay, ahx)))
-        AH2 = (k[I_AH2, 0], 0.0, 0.0, 0.0, 0.0, 0.0, k[I_AH2, 1])
-        sA = fmul(fmul(cross, cross), fapply(fmul(_get(S, _at(outs[11]), 0, u), AH2), RECIP[0], RECIP[1]))
+        sA = fmul(fmul(cross, cross), fapply(fmul(_get(S, _at(outs[11]), 0, u), _unpair(k[I_AH2])[0]),
+                                             RECIP[0], RECIP[1]))
         _judge(_down(frange_lo(sA) - threshold), _up(frange_hi(sA) - threshold), False, holds, fails, deficit, i, 11)
     if not torque:
         psi = _psi(_dual(S, outs[5], l), _dual(S, outs[6], l))
