@@ -130,13 +130,13 @@ def chebyshev(k, p, lo, hi):
 
 
 @njit(**FORM_OPTS)
-def ftaylor(a, k, p, lo):
-    """The Taylor branch of :func:`fapply` (``lo``: the lower end of t's range): (its form,
-    whether fapply returns it).
+def ftaylor(a, k, p):
+    """The Taylor branch of :func:`fapply`: (its form, whether fapply returns it).
 
     fapply returns this form exactly when t > 0 on the cell and the Lagrange term is no larger
     than the quadratic one; otherwise (False) only :func:`fapply` itself decides.  Branch-free
     but for ``p`` (a constant), so a loop over cells of it vectorises."""
+    lo = frange_lo(a)
     t0 = a[0]
     g0 = _power(k, p, t0)
     g1 = p * g0 / t0
@@ -160,7 +160,7 @@ def fapply(a, k, p):
     lo = frange_lo(a)
     if not lo > 0.0:
         return (np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan)
-    taylor, quick = ftaylor(a, k, p, lo)
+    taylor, quick = ftaylor(a, k, p)
     if quick:
         return taylor
     hi = max(frange_hi(a), lo)

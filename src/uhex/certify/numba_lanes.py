@@ -171,9 +171,8 @@ def _unary(S, value_k, value_p, factor_k, factor_p):
     for j in range(LANES):
         l = uint64(j)
         v = _get(S, A, 0, l)
-        lo = frange_lo(v)
-        g, g_quick = ftaylor(v, value_k, value_p, lo)
-        f, f_quick = ftaylor(v, factor_k, factor_p, lo)
+        g, g_quick = ftaylor(v, value_k, value_p)
+        f, f_quick = ftaylor(v, factor_k, factor_p)
         _set(S, O, 0, l, g)
         _set(S, F, 0, l, f)
         quick += 1 if (g_quick and f_quick) else 0
@@ -181,8 +180,7 @@ def _unary(S, value_k, value_p, factor_k, factor_p):
         for j in range(LANES):
             l = uint64(j)
             v = _get(S, A, 0, l)
-            lo = frange_lo(v)
-            if not (ftaylor(v, value_k, value_p, lo)[1] and ftaylor(v, factor_k, factor_p, lo)[1]):
+            if not (ftaylor(v, value_k, value_p)[1] and ftaylor(v, factor_k, factor_p)[1]):
                 _set(S, O, 0, l, fapply(v, value_k, value_p))
                 _set(S, F, 0, l, fapply(v, factor_k, factor_p))
     for j in range(LANES):
@@ -386,6 +384,13 @@ def fill_design(S, l, x, k, Lp, mv):
 
 
 # --- what the bisection asks of a batch -----------------------------------------------------------
+@njit(**FORM_OPTS)
+def _constant_form(k, row):
+    """The value form (c, 0, 0, 0, 0, 0, e) of the design's constant ``row`` (as ``_unpair(k[row])[0]``,
+    without making a view of k on the per-cell path)."""
+    return (k[row, 0], 0.0, 0.0, 0.0, 0.0, 0.0, k[row, 1])
+
+
 @njit(**OPTS)
 def judge_lane(S, l, k, outs, limits, threshold, torque, actuator, holds, fails, deficit, sense, i):
     """Every constraint on lane l's cell after :func:`run`, into row i (as :func:`.constraints.constraint_status`).
@@ -394,9 +399,9 @@ def judge_lane(S, l, k, outs, limits, threshold, torque, actuator, holds, fails,
     (``torque``) or of ψ; μ_A from the value forms of the actuator's vectors (``actuator``).
     """
     u = uint64(l)
-    s = (fmul(_get(S, _at(outs[0]), 0, u), _unpair(k[I_INV_BK2])[0]),
-         fmul(_get(S, _at(outs[1]), 0, u), _unpair(k[I_INV_RHO2])[0]),
-         fmul(_get(S, _at(outs[2]), 0, u), _unpair(k[I_INV_GF2])[0]))
+    s = (fmul(_get(S, _at(outs[0]), 0, u), _constant_form(k, I_INV_BK2)),
+         fmul(_get(S, _at(outs[1]), 0, u), _constant_form(k, I_INV_RHO2)),
+         fmul(_get(S, _at(outs[2]), 0, u), _constant_form(k, I_INV_GF2)))
     for j in range(3):
         lo, hi = frange_lo(s[j]), frange_hi(s[j])
         _judge(lo, hi, True, holds, fails, deficit, i, j)
@@ -414,7 +419,7 @@ def judge_lane(S, l, k, outs, limits, threshold, torque, actuator, holds, fails,
         oax, oay = _get(S, _at(outs[9]), 0, u), _get(S, _at(outs[10]), 0, u)
         ahx, ahy = _get(S, _at(outs[7]), 0, u), _get(S, _at(outs[8]), 0, u)
         cross = fadd(fmul(oax, ahy), fneg(fmul(oay, ahx)))
-        sA = fmul(fmul(cross, cross), fapply(fmul(_get(S, _at(outs[11]), 0, u), _unpair(k[I_AH2])[0]),
+        sA = fmul(fmul(cross, cross), fapply(fmul(_get(S, _at(outs[11]), 0, u), _constant_form(k, I_AH2)),
                                              RECIP[0], RECIP[1]))
         _judge(_down(frange_lo(sA) - threshold), _up(frange_hi(sA) - threshold), False, holds, fails, deficit, i, 11)
     if not torque:
