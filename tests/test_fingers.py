@@ -9,6 +9,7 @@ from uhex.model.fingers import Aggregate, FingerError, load_population, parse_ag
 from uhex.problem.formulation import load_formulation
 from uhex.problem.spaces import get_space
 
+from certified_designs import DEAD_POINT_DESIGNS
 from fingers_data import ROBUST
 
 FIELDS = ("violation", "magnitude", "tau_mcp", "tau_pip", "stroke", "c1_range", "c2_range")
@@ -92,6 +93,46 @@ def test_certified_per_finger_equals_certifying_that_finger():
         close(v.detail.violation[:, f], alone.violation)
         close(v.detail.magnitude[:, f], alone.magnitude)
     close(v.magnitude, v.detail.magnitude @ (pop.weights / pop.weights.sum()))
+
+
+def test_certified_population_verdict_is_the_sampled_one_where_a_finger_fails_a_sample(monkeypatch):
+    """A design failing a sampled pose of some finger keeps its sampled verdict (the sum of its
+    fingers' sampled violations); the others sum their fingers' certificates.  The optimisers'
+    call (``per_finger=False``) gives the same verdict, certifying only the designs that pass
+    the sampled check on every finger."""
+    import uhex.certify as certify_module
+
+    model, pop = load_model(), load_population()
+    x = np.vstack([published_designs(), ROBUST, DEAD_POINT_DESIGNS, designs(120, seed=5)[4:]])
+    form = load_formulation("certified")
+    applied = form.apply(model)
+    full = form.with_population(pop).evaluate(x, model)
+    sampled = np.stack([evaluate(x, pop.model_for(applied, f)).violation for f in range(len(pop))], axis=1)
+    certified = np.stack([certify(x, pop.model_for(applied, f), form.options()).violation
+                          for f in range(len(pop))], axis=1)
+    everywhere = (sampled == 0).all(axis=1)
+    somewhere = (sampled == 0).any(axis=1) & ~everywhere
+    assert everywhere.sum() >= 2 and somewhere.sum() >= 2
+    # where a design passes the sampled check of some fingers only, its certificates there add to
+    # the violation: the test sees it if the sampled verdict is not the one kept
+    assert (certified[somewhere] > sampled[somewhere]).any()
+    close(full.violation[~everywhere], sampled[~everywhere].sum(axis=1))
+    close(full.violation[everywhere], certified[everywhere].sum(axis=1))
+
+    asked = []
+    original = certify_module.certify
+
+    def spy(designs, *args, **kwargs):
+        asked.append(np.array(designs))
+        return original(designs, *args, **kwargs)
+
+    monkeypatch.setattr(certify_module, "certify", spy)
+    fast = form.with_population(pop).evaluate(x, model, per_finger=False)
+    assert len(asked) == 1 and np.array_equal(asked[0], x[everywhere])
+    assert fast.detail is None
+    assert np.array_equal(fast.feasible, full.feasible)
+    assert np.array_equal(fast.violation, full.violation)
+    assert np.array_equal(fast.magnitude, full.magnitude, equal_nan=True)
 
 
 def test_aggregates():

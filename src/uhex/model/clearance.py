@@ -15,10 +15,12 @@ SEGMENTS = (("O", "A"), ("A", "H"), ("H", "G"), ("G", "F"), ("E", "F"), ("D", "E
 
 
 def _point_segment_distance(p, a, b):
-    ab = b - a
-    t = np.einsum("...i,...i", p - a, ab) / np.maximum(np.einsum("...i,...i", ab, ab), 1e-300)
+    """Distance of points p from segments a–b (arrays (..., 2), broadcast), by components."""
+    abx, aby = b[..., 0] - a[..., 0], b[..., 1] - a[..., 1]
+    t = ((p[..., 0] - a[..., 0]) * abx + (p[..., 1] - a[..., 1]) * aby) / np.maximum(abx * abx + aby * aby, 1e-300)
     t = np.clip(t, 0.0, 1.0)
-    return np.linalg.norm(p - (a + t[..., None] * ab), axis=-1)
+    dx, dy = p[..., 0] - (a[..., 0] + t * abx), p[..., 1] - (a[..., 1] + t * aby)
+    return np.sqrt(dx * dx + dy * dy)
 
 
 def _cross(u, v):

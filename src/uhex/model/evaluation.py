@@ -46,6 +46,10 @@ class Evaluation:
         return Evaluation(**out, violation_parts={k: fn(v) for k, v in self.violation_parts.items()},
                           penetration=None if self.penetration is None else fn(self.penetration))
 
+    def take(self, rows) -> "Evaluation":
+        """The designs ``rows`` (indices or a mask) of this evaluation, in that order."""
+        return self._map(lambda a: a[rows])
+
     def per_finger(self, n_fingers: int) -> "Evaluation":
         """Rows design-major over (design, finger) pairs → arrays (N, F, …)."""
         return self._map(lambda a: a.reshape((-1, n_fingers) + a.shape[1:]))

@@ -93,18 +93,21 @@ class Formulation:
         sources = {**model.sources, **{keys.get(k, k): f"formulation {self.name}" for k in changes}}
         return model.replace(**changes, sources=sources)
 
-    def evaluate(self, designs, model: ModelConstants, backend: str | None = None) -> "Verdict":
+    def evaluate(self, designs, model: ModelConstants, backend: str | None = None,
+                 per_finger: bool = True) -> "Verdict":
         """Judge designs (N, 9) under this formulation on ``model`` (applied first).
 
         ``backend`` is passed to :func:`uhex.evaluate` for the sampled check; the certified
-        check follows ``UHEX_BACKEND`` as :func:`uhex.certify.certify` does.
+        check follows ``UHEX_BACKEND`` as :func:`uhex.certify.certify` does.  ``per_finger=False``
+        (the optimisers, on a finger population): the same verdict without the per-finger
+        detail, certifying only what the verdict needs (:func:`.population.judge_population`).
         """
         model = self.apply(model)
         designs = np.atleast_2d(np.asarray(designs, dtype=float))
         if self.population is not None:
             from .population import judge_population
 
-            return judge_population(self, designs, model, self.population, backend)
+            return judge_population(self, designs, model, self.population, backend, per_finger)
         if self.certified:
             from ..certify import certify
 

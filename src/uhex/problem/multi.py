@@ -52,7 +52,7 @@ def formulation_violation(formulation, model: ModelConstants) -> Violation:
     """``formulation``'s verdict (:mod:`uhex.problem.formulation`; on its finger population, if it
     carries one) as the pluggable constraint."""
     def violation(designs):
-        verdict = formulation.evaluate(designs, model)
+        verdict = formulation.evaluate(designs, model, per_finger=False)
         return verdict.violation, verdict.feasible
     violation.formulation = formulation.label()
     return violation

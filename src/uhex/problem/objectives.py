@@ -110,7 +110,8 @@ def _stroke(s: Sweep) -> np.ndarray:
 
 
 def _size(s: Sweep) -> np.ndarray:
-    d = np.stack([standoff(p, s.finger) for p in s.joints.values()], axis=-1)  # (N, P, joints)
+    joints = np.stack(list(s.joints.values()), axis=2)                           # (N, P, joints, 2)
+    d = standoff(joints, {k: v[:, :, None, :] for k, v in s.finger.items()})     # (N, P, joints)
     with np.errstate(invalid="ignore"):
         worst = np.nanmax(d.reshape(len(d), -1), axis=1, initial=-np.inf)
     return np.where(np.isfinite(worst), worst, np.nan)

@@ -8,6 +8,14 @@ pairs in one call (:func:`uhex.backend.evaluate_fingers`); so does the certified
 (:func:`uhex.certify.certify` with ``fingers``: the pairs are its rows, each with its own Lp in
 the enclosures); fingers whose Lp is the same share one certificate, since Lm enters only
 through a clearance constraint.
+
+A design that fails a sampled pose on any finger is infeasible for the population whatever its
+other fingers' certificates say, so under a certified formulation its verdict is the sampled
+one (as a single finger's is, :func:`uhex.certify.certify`): infeasible, with the sum of its
+fingers' sampled violations.  Only the optimisers ask for no more (``per_finger=False``): their
+designs are then certified only where every finger passes the sampled check.  Everything that
+shows a design finger by finger (``evaluate``, ``draw``, the workbench, the study's report)
+certifies every pair; the verdict is the same either way.
 """
 from __future__ import annotations
 
@@ -57,39 +65,58 @@ class FingerVerdicts:
 
 
 def judge_population(formulation, designs, model: ModelConstants, population: Population,
-                     backend: str | None = None):
+                     backend: str | None = None, per_finger: bool = True):
     """The :class:`~uhex.problem.formulation.Verdict` of designs (N, 9) on ``population`` under
-    ``formulation`` (its model ``model`` already applied); ``detail`` is a :class:`FingerVerdicts`."""
+    ``formulation`` (its model ``model`` already applied); ``detail`` is a :class:`FingerVerdicts`.
+
+    ``per_finger=False`` (the optimisers) certifies only the designs that pass the sampled check
+    on every finger: the verdict is the same, and there is no per-finger ``detail`` (None) under
+    a certified formulation, since the other designs' fingers are left uncertified.
+    """
     from .formulation import Verdict
 
     designs = np.atleast_2d(np.asarray(designs, dtype=float))
     ev = evaluate_fingers(designs, population.Lp, population.Lm, model, **({} if backend is None else
                                                                           {"backend": backend}))
-    certificates = None
-    if formulation.certified:
-        from ..certify import certify
+    if not formulation.certified:
+        feasible, violation, magnitude = ev.feasible, ev.violation, ev.magnitude
+        detail = FingerVerdicts(population, feasible, violation, magnitude, ev.tau_mcp, ev.tau_pip, ev.failing())
+        return Verdict(formulation.name, *population.combine(feasible, violation, magnitude), detail)
+    from ..certify import certify
 
-        # Lm places only the fingertip, which the check sees only through a clearance constraint:
-        # fingers that share the lengths it sees share one certificate.  The distinct ones are
-        # certified together, every (design, finger) pair in the same vectorised passes.
-        seen = [(f.Lp, f.Lm) if model.clearance.as_constraint else f.Lp for f in population.fingers]
-        first = [seen.index(k) for k in dict.fromkeys(seen)]
-        distinct = [population.fingers[j] for j in first]
-        # The sampled check just made is certify's own when it ran on the backend certify follows.
-        same = resolve_backend("auto" if backend is None else backend) == resolve_backend()
-        res = certify(designs, model, formulation.options(),
-                      fingers=([f.Lp for f in distinct], [f.Lm for f in distinct]),
-                      sampled=ev.fingers(first) if same else None)
-        by_key = {k: res.finger(j, len(distinct)) for j, k in enumerate(dict.fromkeys(seen))}
-        certificates = [by_key[k] for k in seen]
-        feasible = np.stack([c.certified for c in certificates], axis=1)
-        violation = np.stack([c.violation for c in certificates], axis=1)
-        magnitude = np.stack([c.magnitude for c in certificates], axis=1)
-        failing = np.stack([c.failing for c in certificates], axis=1)
-    else:
-        feasible, violation, magnitude, failing = ev.feasible, ev.violation, ev.magnitude, ev.failing()
-    detail = FingerVerdicts(population, feasible, violation, magnitude, ev.tau_mcp, ev.tau_pip, failing, certificates)
-    return Verdict(formulation.name, *population.combine(feasible, violation, magnitude), detail)
+    # Lm places only the fingertip, which the check sees only through a clearance constraint:
+    # fingers that share the lengths it sees share one certificate.  The distinct ones are
+    # certified together, every (design, finger) pair in the same vectorised passes.
+    seen = [(f.Lp, f.Lm) if model.clearance.as_constraint else f.Lp for f in population.fingers]
+    first = [seen.index(k) for k in dict.fromkeys(seen)]
+    distinct = [population.fingers[j] for j in first]
+    everywhere = ev.feasible.all(axis=1)     # sampled-feasible on every finger
+    rows = np.arange(len(designs)) if per_finger else np.flatnonzero(everywhere)
+    # The sampled check just made is certify's own when it ran on the backend certify follows.
+    same = resolve_backend("auto" if backend is None else backend) == resolve_backend()
+    res = certify(designs[rows], model, formulation.options(),
+                  fingers=([f.Lp for f in distinct], [f.Lm for f in distinct]),
+                  sampled=ev.take(rows).fingers(first) if same else None)
+    by_key = {k: res.finger(j, len(distinct)) for j, k in enumerate(dict.fromkeys(seen))}
+    certificates = [by_key[k] for k in seen]
+
+    def of_fingers(field):   # (len(rows), F): each finger's certificate field
+        return np.stack([getattr(c, field) for c in certificates], axis=1)
+
+    # The population's verdict: a design failing a sampled pose of some finger keeps its
+    # sampled verdict (module docstring); the others their fingers' certificates.
+    feasible = np.zeros(ev.feasible.shape, bool)
+    feasible[rows] = of_fingers("certified")
+    violation = ev.violation.astype(float)
+    violation[rows] = np.where(everywhere[rows, None], of_fingers("violation"), violation[rows])
+    magnitude = ev.magnitude.copy()
+    magnitude[rows] = of_fingers("magnitude")
+    verdict = population.combine(feasible, violation, magnitude)
+    detail = None
+    if per_finger:
+        detail = FingerVerdicts(population, feasible, of_fingers("violation"), magnitude, ev.tau_mcp, ev.tau_pip,
+                                of_fingers("failing"), certificates)
+    return Verdict(formulation.name, *verdict, detail)
 
 
 class PopulationFigures:

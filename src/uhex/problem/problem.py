@@ -65,8 +65,9 @@ class UHexProblem(Problem):
                          vtype=float, **kwargs)
 
     def evaluation(self, X):
-        """The formulation's :class:`~.formulation.Verdict` on searched values X (N, n_var)."""
-        return self.formulation.evaluate(self.space.full(X), self.model, backend=self.backend)
+        """The formulation's :class:`~.formulation.Verdict` on searched values X (N, n_var), without
+        the per-finger detail of a population (the search reads only the verdict)."""
+        return self.formulation.evaluate(self.space.full(X), self.model, backend=self.backend, per_finger=False)
 
     def reference(self, designs):
         """(feasible, magnitude) of full designs on the sampled numpy reference path (a run's

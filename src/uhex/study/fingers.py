@@ -9,9 +9,9 @@ both designs drawn on the smallest and on the largest finger.
 
 :func:`finger_study` runs it all in one call, returning :class:`FingerStudy` (typed data plus
 the figure paths); its budget is :class:`FingerConfig` (the full study: N = 20 runs of each
-algorithm at the paper's population and generations; a certified run on the default
-population costs about five single-finger certified runs: fingers of one Lp share one
-certificate).  In ``uhex reproduce`` it is the study section ``fingers``
+algorithm at the paper's population and generations; a certified run certifies a design only
+where it passes the sampled check on every finger, on the five distinct Lp of the default
+population).  In ``uhex reproduce`` it is the study section ``fingers``
 (:mod:`uhex.study.sections`): the robust runs are stored one by one, the single-finger optimum
 is the best certified experiment-2 run the study already made, and :func:`judge` compares them.
 """
