@@ -332,8 +332,45 @@ def construction(torque: bool, actuator: bool, everything: bool = False) -> "Tap
         out.update(sB=t.mul(d1, t["inv_BK2"]), sJ=t.mul(d2, t["inv_rho2"]), sG=t.mul(d3, t["inv_GF2"]))
         cross = t.sub(t.mul(out["oax"], out["ahy"]), t.mul(out["oay"], out["ahx"]))
         out["sA"] = t.mul(t.mul(cross, cross), t.recip(t.mul(out["l2"], t["AH2"])))
-    return Tape(np.array(t.rows, dtype=np.int64).reshape(-1, 4), t.next,
-                np.array([out.get(k, 0) for k in OUTPUTS], dtype=np.int64))
+    return _reuse_slots(t.rows, out)
+
+
+#: The operations whose fourth entry is a slot (for SCALE it is a factor's row; NEG, SQRT, RECIP: unused).
+_TWO_OPERANDS = (ADD, SUB, MUL, CMUL)
+
+
+def _reuse_slots(rows, out) -> "Tape":
+    """The tape of ``rows`` with each result in the slot of one no longer needed (linear scan).
+
+    Every row writes a new slot; here a result takes, once its operands are read, the most
+    recently freed slot (the outputs stay to the end, the inputs are never written).  The same
+    operations on the same values, in fewer slots: the scratch stays in the core's fastest cache.
+    :func:`run` copies a row's operands to the work slots before it writes its result, so a
+    result may take its own operand's slot.
+    """
+    def operands(row):
+        return (row[2], row[3]) if row[0] in _TWO_OPERANDS else (row[2],)
+
+    last = {}
+    for i, row in enumerate(rows):
+        for a in operands(row):
+            last[a] = i
+    for slot in out.values():
+        last[slot] = len(rows)
+    where = {k: k for k in range(len(INPUTS))}
+    free, n_slots, new = [], len(INPUTS), []
+    for i, row in enumerate(rows):
+        a = [where[x] for x in operands(row)]
+        for x in set(operands(row)):
+            if x >= len(INPUTS) and last[x] == i:
+                free.append(where[x])
+        if free:
+            where[row[1]] = free.pop()
+        else:
+            where[row[1]], n_slots = n_slots, n_slots + 1
+        new.append((row[0], where[row[1]], a[0], a[1] if len(a) == 2 else row[3]))
+    return Tape(np.array(new, dtype=np.int64).reshape(-1, 4), n_slots,
+                np.array([where[out[k]] if k in out else 0 for k in OUTPUTS], dtype=np.int64))
 
 
 class Tape:
