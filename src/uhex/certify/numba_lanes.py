@@ -162,7 +162,7 @@ def _cmul(S):
                 _put(S, O_, j, mul(_dual(S, A_, j), b))
 
 
-@njit(**FORM_OPTS)
+@njit(**OPTS)
 def _unary(S, value_k, value_p, factor_k, factor_p):
     """The one-cell sqrt or recip: g(a) and (its factor)·a'.  fapply's Taylor branch for every
     lane at once; fapply itself in a lane where that branch is not the one it takes."""
