@@ -1,7 +1,7 @@
 """Designs per second of the certified check on random experiment-2 designs; one certified GA run.
 
     python benchmarks/bench_certified.py [--designs 20000] [--repeats 3] [--ratio-on torque|direction]
-                                         [--formulation certified] [--ga N]
+                                         [--formulation certified] [--ga N] [--fingers FILE|default]
 
 Designs are uniform in the experiment-2 bounds (most are sampled-infeasible and leave after
 the sampled check).  Prints, as medians over ``--repeats`` timed runs after one warm-up run:
@@ -10,7 +10,8 @@ sampled-feasible design; plus the median and maximum number of cells per certifi
 ``--formulation NAME`` checks under that formulation (its windows, μ_min and ratio rule)
 instead of the shipped model with ``--ratio-on``.  ``--ga N`` also times N GA runs at the
 paper's settings (300 × 50, experiment 2, seed 1) under the ``certified`` formulation
-(median, after a short warm-up run).  Asserts nothing.
+(median, after a short warm-up run); with ``--fingers FILE|default`` also N robust GA and
+N robust BB-BC runs on that finger population.  Asserts nothing.
 """
 from __future__ import annotations
 
@@ -42,15 +43,20 @@ def median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-def ga_seconds(repeats: int) -> float:
-    """Median wall time of one certified GA run at the paper's settings (300 × 50, experiment 2)."""
+def ga_seconds(repeats: int, fingers: str | None = None, algorithm: str = "ga") -> float:
+    """Median wall time of one certified run at the paper's settings (300 × 50, experiment 2);
+    with ``fingers`` (a population file or "default") the robust run on that population."""
+    from uhex.model.fingers import load_population
     from uhex.optimisers.runner import run_optimizer
 
-    run_optimizer("ga", "experiment2", seed=1, pop_size=20, n_gen=2, formulation="certified")  # warm-up
+    formulation = load_formulation("certified")
+    if fingers:
+        formulation = formulation.with_population(load_population(fingers))
+    run_optimizer(algorithm, "experiment2", seed=1, pop_size=20, n_gen=2, formulation=formulation)  # warm-up
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        run_optimizer("ga", "experiment2", seed=1, pop_size=300, n_gen=50, formulation="certified")
+        run_optimizer(algorithm, "experiment2", seed=1, pop_size=300, n_gen=50, formulation=formulation)
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
 
@@ -63,6 +69,8 @@ def main() -> None:
     ap.add_argument("--formulation", default=None, help="a certified formulation (e.g. certified) instead of --ratio-on")
     ap.add_argument("--ga", type=int, default=0, metavar="N", help="also time N certified GA runs at 300 x 50 (median)")
     ap.add_argument("--threads", type=int, default=1, help="threads of the compiled kernels (default 1: per core)")
+    ap.add_argument("--fingers", default=None, metavar="FILE|default",
+                    help="also time the robust GA and BB-BC runs on this finger population (with --ga)")
     args = ap.parse_args()
     backend.set_threads(args.threads)
     model = load_model()
@@ -87,6 +95,10 @@ def main() -> None:
         print(f"cells per certified design: median {int(np.median(cells))}, max {int(cells.max())}")
     if args.ga:
         print(f"one certified GA run, 300 x 50, experiment 2: {ga_seconds(args.ga):.1f} s (median of {args.ga})")
+        if args.fingers:
+            for algorithm in ("ga", "bbbc"):
+                print(f"one robust certified {algorithm} run on the {args.fingers} finger population, 300 x 50, "
+                      f"experiment 2: {ga_seconds(args.ga, args.fingers, algorithm):.1f} s (median of {args.ga})")
 
 
 if __name__ == "__main__":
