@@ -400,6 +400,31 @@ def test_the_product_by_a_constant_dual_is_the_general_product_bit_for_bit():
         assert np.array_equal(np.array(got), np.array(want), equal_nan=True), i
 
 
+@pytest.mark.parametrize("variant", [(True, True, False), (True, False, False), (False, True, False),
+                                     (False, False, False), (True, True, True)])
+def test_the_tapes_shared_slots_hand_every_row_its_own_operands(variant):
+    """The tape reuses slots; replayed symbolically, every row still reads the results the
+    construction wrote for it (no slot overwritten while needed), the inputs are never written,
+    and every output ends in its slot."""
+    pytest.importorskip("numba")
+    from uhex.certify.numba_lanes import _TWO_OPERANDS, INPUTS, OUTPUTS, construction, written
+
+    rows, out = written(*variant)
+    tape = construction(*variant)
+    holds = {slot: slot for slot in range(len(INPUTS))}   # physical slot -> the value it holds
+    for (op, result, a, b), (op2, slot, a2, b2) in zip(rows, tape.rows.tolist()):
+        assert op2 == op and slot >= len(INPUTS)
+        assert holds[a2] == a
+        if op in _TWO_OPERANDS:
+            assert holds[b2] == b
+        else:
+            assert b2 == b                                   # a scale factor's row, or unused
+        holds[slot] = result
+    assert len(tape.rows) == len(rows)
+    assert [holds[s] for s in tape.outputs[tape.outputs > 0]] == [out[k] for k in OUTPUTS if k in out]
+    assert tape.n_slots < rows[-1][1] + 1                    # fewer slots than one per result
+
+
 def test_each_lane_operation_is_the_one_cell_operation_bit_for_bit():
     """The tape's operations on LANES cells at once give every lane the one-cell result: on
     random duals with magnitudes over 16 decades, operands that are not positive (NaN from √

@@ -293,6 +293,11 @@ def construction(torque: bool, actuator: bool, everything: bool = False) -> "Tap
     and H→A (μ_A); ``everything``: also the closures' and μ_A's sin² forms (:func:`enclose`).
     Written once per combination (cached; the tape is read, never changed).
     """
+    return _reuse_slots(*written(torque, actuator, everything))
+
+
+def written(torque: bool, actuator: bool, everything: bool = False) -> tuple[list, dict]:
+    """The rows of :func:`construction`, each result in a new slot, and the outputs' slots by name."""
     t = _Writer()
     cos1, sin1, cos2, sin2, cosP, sinP = (t[k] for k in ("cos1", "sin1", "cos2", "sin2", "cosP", "sinP"))
     cBC, cCD, cCI = t["BC"], t["CD"], t["CI"]
@@ -332,7 +337,7 @@ def construction(torque: bool, actuator: bool, everything: bool = False) -> "Tap
         out.update(sB=t.mul(d1, t["inv_BK2"]), sJ=t.mul(d2, t["inv_rho2"]), sG=t.mul(d3, t["inv_GF2"]))
         cross = t.sub(t.mul(out["oax"], out["ahy"]), t.mul(out["oay"], out["ahx"]))
         out["sA"] = t.mul(t.mul(cross, cross), t.recip(t.mul(out["l2"], t["AH2"])))
-    return _reuse_slots(t.rows, out)
+    return t.rows, out
 
 
 #: The operations whose fourth entry is a slot (for SCALE it is a factor's row; NEG, SQRT, RECIP: unused).
