@@ -349,7 +349,8 @@ def _reuse_slots(rows, out) -> "Tape":
 
     Every row writes a new slot; here a result takes, once its operands are read, the most
     recently freed slot (the outputs stay to the end, the inputs are never written).  The same
-    operations on the same values, in fewer slots: the scratch stays in the core's fastest cache.
+    operations on the same values, in fewer slots (the bisection's tape: 42 instead of 110), whose
+    recently written slots are still in the core's first-level cache when they are read again.
     :func:`run` copies a row's operands to the work slots before it writes its result, so a
     result may take its own operand's slot.
     """
@@ -379,13 +380,11 @@ def _reuse_slots(rows, out) -> "Tape":
 
 
 class Tape:
-    """A tape's rows (n, 4), the scratch slots it needs, and the slots of :data:`OUTPUTS`."""
+    """A tape's rows (n, 4), the scratch slots it needs (a scratch is ``n_slots * DUAL`` doubles),
+    and the slots of :data:`OUTPUTS`."""
 
     def __init__(self, rows, n_slots, outputs):
         self.rows, self.n_slots, self.outputs = rows, n_slots, outputs
-
-    def scratch(self) -> np.ndarray:
-        return np.zeros(self.n_slots * DUAL)
 
 
 # --- filling the inputs ---------------------------------------------------------------------------
