@@ -146,7 +146,13 @@ def test_duplicate_elimination_keeps_pymoos_populations(model):
 
 
 def test_runs_match_the_records_stored_before_the_lean_generations():
-    """The records were made on the earlier model (before the shipped one's transmission requirement)."""
+    """The records were made on the earlier model (before the shipped one's transmission requirement).
+
+    Counts and verdicts are compared exactly, every length and magnitude to 1e-12 relative:
+    glibc's libm and numpy pick their sin, cos, atan2 and power by the CPU's instructions (FMA,
+    vector widths), so the last bit of a number can differ between machines (on an AMD EPYC,
+    against the machine that stored the records, 1.4e-14 relative at most), while the run, its
+    every decision, is the same.  On one machine a seed's run is the same bit for bit."""
     from certified_designs import EARLIER_MODEL as model
 
     stored = json.loads(REFERENCE.read_text())["runs"]
@@ -155,4 +161,18 @@ def test_runs_match_the_records_stored_before_the_lean_generations():
     for run in stored:
         r = run_optimizer(run["algorithm"], run["space"], model, run["seed"], pop_size=run["pop_size"],
                           n_gen=run["n_gen"], **run["params"]).to_dict()
-        assert {k: r[k] for k in run["record"]} == run["record"], (run["algorithm"], run["space"], run["params"])
+        where = (run["algorithm"], run["space"], run["params"])
+        for key, expected in run["record"].items():
+            assert _same_to_the_last_bits(r[key], expected), where + (key,)
+
+
+def _same_to_the_last_bits(got, want) -> bool:
+    """Equal, numbers to 1e-12 relative (None and NaN only where the other has them)."""
+    if isinstance(want, dict):
+        return isinstance(got, dict) and got.keys() == want.keys() and all(
+            _same_to_the_last_bits(got[k], want[k]) for k in want)
+    if isinstance(want, list):
+        return isinstance(got, list) and len(got) == len(want) and all(map(_same_to_the_last_bits, got, want))
+    if isinstance(want, float) and not isinstance(got, bool) and isinstance(got, (int, float)):
+        return (np.isnan(got) and np.isnan(want)) or abs(got - want) <= 1e-12 * abs(want)
+    return got == want

@@ -26,7 +26,9 @@ The result (``opt``) is always the best solution seen over the whole run (Deb's 
 Populations are :class:`~uhex.optimisers.population.ArrayPopulation` (arrays, evaluated in
 one batch by :class:`~uhex.optimisers.population.BatchEvaluator`): the same values as pymoo's
 populations of individuals, without one Python object per design; ``lean=False`` runs on
-pymoo's (the reference, and the benchmark's "before").
+pymoo's (the reference, and the benchmark's "before").  Under a certified formulation the best-fit
+crunch certifies members best first until it knows the best one (:mod:`.deferred`; the other
+crunch and elitism read every member): the same run.
 """
 from __future__ import annotations
 
@@ -38,6 +40,7 @@ from pymoo.termination.max_gen import MaximumGenerationTermination
 from pymoo.util.display.single import SingleObjectiveOutput
 
 from . import deb
+from .deferred import settle, settle_all
 from .paper import N_GEN, POP_SIZE
 from .population import ArrayPopulation, BatchEvaluator
 
@@ -99,7 +102,7 @@ class BBBC(Algorithm):
     def __init__(self, pop_size: int = POP_SIZE, n_gen: int = N_GEN, *, alpha: float = ALPHA,
                  crunch: str = "best_fit", elitism: bool = False, sampling=None,
                  output=SingleObjectiveOutput(), evaluator=None, lean: bool = True, **kwargs):
-        super().__init__(output=output, evaluator=evaluator or BatchEvaluator(), **kwargs)
+        super().__init__(output=output, evaluator=evaluator or BatchEvaluator(defer=lean), **kwargs)
         if crunch not in CRUNCH:
             raise ValueError(f"unknown crunch {crunch!r} (expected {', '.join(CRUNCH_METHODS)})")
         if not alpha > 0:
@@ -136,7 +139,9 @@ class BBBC(Algorithm):
         self._crunch(infills)
 
     def _crunch(self, P):
-        # (P has just been evaluated by pymoo's evaluator: P ← evaluation(P))
+        # (P has just been evaluated by pymoo's evaluator: P ← evaluation(P); the best-fit crunch
+        # needs its best member certain, the others every member)
+        settle(self.problem, P, 1 if self.crunch == "best_fit" and not self.elitism else len(P))
         F, CV = deb.f_and_cv(P)
         i_best = deb.best_index(F, CV)
         if self.best is None or deb.compare(P[i_best], self.best[0]) < 0:
@@ -151,3 +156,6 @@ class BBBC(Algorithm):
 
     def _set_optimum(self):
         self.opt = self.best
+
+    def _finalize(self):
+        settle_all(self.problem, self.pop)   # the result's population fully judged

@@ -17,7 +17,9 @@ A generation is done on arrays (:class:`~uhex.optimisers.population.ArrayPopulat
 batch evaluation by :class:`~uhex.optimisers.population.BatchEvaluator`): the same operators
 draw the same numbers from the seed's generator as on pymoo's populations of individuals, so a
 seed gives the same run, bit for bit, at a fraction of the bookkeeping.  With duplicate
-elimination on, pymoo's own mating loop (and its populations) is used.
+elimination on, pymoo's own mating loop (and its populations) is used.  Under a certified
+formulation the lean generation certifies only the offspring that survival reads
+(:mod:`.deferred`): the same run.
 """
 from __future__ import annotations
 
@@ -29,6 +31,7 @@ from pymoo.operators.sampling.rnd import FloatRandomSampling
 from pymoo.termination.max_gen import MaximumGenerationTermination
 
 from . import deb
+from .deferred import settle
 from .operators import (BLX_ALPHA, CROSSOVER_PROB, MUTATION_ETA, MUTATION_PROB, TOURNAMENT_PRESSURE, BLXAlpha,
                         DebSurvival, DebTournamentSelection, crossover_arrays, polynomial_mutation)
 from .paper import N_GEN, POP_SIZE
@@ -63,7 +66,7 @@ class PaperGA(GA):
             survival=DebSurvival(),
             eliminate_duplicates=eliminate_duplicates,
             n_offsprings=pop_size,
-            evaluator=kwargs.pop("evaluator", None) or BatchEvaluator(),
+            evaluator=kwargs.pop("evaluator", None) or BatchEvaluator(defer=lean),
             **kwargs,
         )
         self.generations = int(n_gen)
@@ -86,6 +89,11 @@ class PaperGA(GA):
         sampling = self.initialization.sampling
         return ArrayPopulation(sampling._do(self.problem, self.pop_size, random_state=self.random_state))
 
+    def _initialize_advance(self, infills=None, **kwargs):
+        if self.lean:   # survival orders the whole initial population
+            settle(self.problem, infills, len(infills))
+        super()._initialize_advance(infills=infills, **kwargs)
+
     def _infill(self):
         if not self.lean:
             return super()._infill()  # pymoo's mating loop
@@ -102,6 +110,8 @@ class PaperGA(GA):
 
     def _advance(self, infills=None, **kwargs):
         # P ← survival(P, Q): μ+λ, the best μ of parents ∪ offspring by Deb's order
+        # (certifying the offspring that can be among them; the others are discarded unjudged)
+        settle(self.problem, infills, self.pop_size, known=self.pop)
         self.pop = self.survival.do(self.problem, type(self.pop).merge(self.pop, infills), n_survive=self.pop_size,
                                     algorithm=self, random_state=self.random_state, **kwargs)
 

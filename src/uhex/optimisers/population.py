@@ -123,8 +123,16 @@ def violation(G: np.ndarray, H: np.ndarray) -> np.ndarray:
 class BatchEvaluator(Evaluator):
     """pymoo's evaluator, judging an :class:`ArrayPopulation` in one call of the problem.
 
+    ``defer=True`` (the paper's GA and BB-BC, which certify what they read:
+    :mod:`uhex.optimisers.deferred`) asks the problem to leave the certification of designs
+    that pass the sampled check for later; their rows are then ``pending`` (a boolean column)
+    with CV = +∞.  A problem that cannot defer judges every design, as without it.
     A pymoo ``Population`` is handed to pymoo's own evaluator unchanged.
     """
+
+    def __init__(self, *args, defer: bool = False, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.defer = bool(defer)
 
     def eval(self, problem, pop, skip_already_evaluated=None, evaluate_values_of=None, count_evals=True, **kwargs):
         if not isinstance(pop, ArrayPopulation):
@@ -134,7 +142,11 @@ class BatchEvaluator(Evaluator):
         values = list(self.evaluate_values_of if evaluate_values_of is None else evaluate_values_of)
         todo = len(pop) > 0 and not (skip and pop.evaluated)
         if todo:
+            if self.defer:
+                kwargs["defer"] = True
             out = problem.evaluate(pop.columns["X"], return_values_of=values, return_as_dictionary=True, **kwargs)
+            if "pending" in out:   # (pymoo hands every output back as floats)
+                out["pending"] = np.asarray(out["pending"]) > 0
             pop.columns.update({k: v for k, v in out.items() if v is not None})
             empty = np.zeros((len(pop), 0))
             pop.columns["CV"] = violation(out.get("G", empty), out.get("H", empty))

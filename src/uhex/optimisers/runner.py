@@ -57,7 +57,9 @@ class RunRecorder(Callback):
 
     Works on any single-objective pymoo problem: it tracks the best feasible objective F
     (Deb: smallest F among CV ≤ 0) and the smallest violation seen among the newly evaluated
-    individuals (``algorithm.off``) of each generation.
+    individuals (``algorithm.off``) of each generation.  A member whose certification the
+    algorithm left pending (:mod:`.deferred`) has CV = +∞: it is never the record's, and could
+    not have improved it.
     """
 
     def __init__(self, progress: Progress | None = None, total: int | None = None, unit: str = "generations",

@@ -94,20 +94,27 @@ class Formulation:
         return model.replace(**changes, sources=sources)
 
     def evaluate(self, designs, model: ModelConstants, backend: str | None = None,
-                 per_finger: bool = True) -> "Verdict":
+                 per_finger: bool = True, defer: bool = False) -> "Verdict":
         """Judge designs (N, 9) under this formulation on ``model`` (applied first).
 
         ``backend`` is passed to :func:`uhex.evaluate` for the sampled check; the certified
         check follows ``UHEX_BACKEND`` as :func:`uhex.certify.certify` does.  ``per_finger=False``
         (the optimisers, on a finger population): the same verdict without the per-finger
         detail, certifying only what the verdict needs (:func:`.population.judge_population`).
+        ``defer=True`` (a certified formulation): certify nothing yet; the designs that pass the
+        sampled check are left *pending* (``Verdict.pending``; :mod:`uhex.optimisers.deferred`).
         """
         model = self.apply(model)
         designs = np.atleast_2d(np.asarray(designs, dtype=float))
         if self.population is not None:
             from .population import judge_population
 
-            return judge_population(self, designs, model, self.population, backend, per_finger)
+            return judge_population(self, designs, model, self.population, backend, per_finger, defer)
+        if self.certified and defer:
+            # certify's own first step (its sampled check, on the backend it follows): what it
+            # gives a design failing a sampled pose is this, and it certifies the others.
+            ev = sampled_evaluate(designs, model)
+            return Verdict.deferred(self.name, ev.feasible, ev.violation, ev.magnitude)
         if self.certified:
             from ..certify import certify
 
@@ -149,6 +156,18 @@ class Verdict:
     violation: np.ndarray
     magnitude: np.ndarray
     detail: object
+    #: Designs not judged yet (``evaluate(defer=True)``): sampled-feasible, to be certified;
+    #: their ``feasible`` is False and ``violation`` NaN until then (None: every design judged).
+    pending: np.ndarray | None = None
+
+    @classmethod
+    def deferred(cls, formulation: str, pending, violation, magnitude) -> "Verdict":
+        """The verdict of designs whose certification waits: the ``pending`` ones are those that
+        passed the sampled check (``magnitude`` is theirs already); the others keep ``violation``."""
+        pending = np.asarray(pending, dtype=bool).copy()
+        violation = np.where(pending, np.nan, np.asarray(violation, dtype=float))
+        return cls(formulation, np.zeros(len(pending), bool), violation, np.asarray(magnitude, dtype=float), None,
+                   pending)
 
 
 # --- reading formulations ---------------------------------------------------------------------

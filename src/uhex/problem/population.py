@@ -65,13 +65,15 @@ class FingerVerdicts:
 
 
 def judge_population(formulation, designs, model: ModelConstants, population: Population,
-                     backend: str | None = None, per_finger: bool = True):
+                     backend: str | None = None, per_finger: bool = True, defer: bool = False):
     """The :class:`~uhex.problem.formulation.Verdict` of designs (N, 9) on ``population`` under
     ``formulation`` (its model ``model`` already applied); ``detail`` is a :class:`FingerVerdicts`.
 
     ``per_finger=False`` (the optimisers) certifies only the designs that pass the sampled check
     on every finger: the verdict is the same, and there is no per-finger ``detail`` (None) under
     a certified formulation, since the other designs' fingers are left uncertified.
+    ``defer=True`` certifies nothing yet: the designs that would be certified are left pending
+    (:meth:`~uhex.problem.formulation.Verdict.deferred`), with the magnitude certifying gives them.
     """
     from .formulation import Verdict
 
@@ -94,6 +96,9 @@ def judge_population(formulation, designs, model: ModelConstants, population: Po
     rows = np.arange(len(designs)) if per_finger else np.flatnonzero(everywhere)
     # The sampled check just made is certify's own when it ran on the backend certify follows.
     same = resolve_backend("auto" if backend is None else backend) == resolve_backend()
+    if defer and same:   # (on another backend the certificates' magnitudes come from certify's own sampled check)
+        _, violation, magnitude = population.combine(ev.feasible, ev.violation, ev.magnitude)
+        return Verdict.deferred(formulation.name, everywhere, violation, magnitude)
     res = certify(designs[rows], model, formulation.options(),
                   fingers=([f.Lp for f in distinct], [f.Lm for f in distinct]),
                   sampled=ev.take(rows).fingers(first) if same else None)

@@ -12,6 +12,12 @@ One objective and one aggregated inequality constraint, vectorised over the popu
   ``FEAS ⇔ G ≤ 0``.
 
 Any pymoo algorithm (GA, DE, CMA-ES, PSO, NSGA-II, …) runs on it unchanged.
+
+Under a certified formulation an evaluator may ask for ``defer=True``
+(:class:`~uhex.optimisers.population.BatchEvaluator`, for the paper's GA and BB-BC): the
+designs that pass the sampled check are then left *pending* (output ``pending``, G = +∞) with
+their F already exact, and :meth:`UHexProblem.judge` certifies them when the algorithm reads
+their verdict (:mod:`uhex.optimisers.deferred`).
 """
 from __future__ import annotations
 
@@ -62,12 +68,14 @@ class UHexProblem(Problem):
         self.n_designs_evaluated = 0
         super().__init__(n_var=self.space.n_var, n_obj=1, n_ieq_constr=1,
                          xl=np.asarray(self.space.lower, dtype=float), xu=np.asarray(self.space.upper, dtype=float),
-                         vtype=float, **kwargs)
+                         vtype=float, requires_kwargs=True, **kwargs)
 
-    def evaluation(self, X):
+    def evaluation(self, X, defer: bool = False):
         """The formulation's :class:`~.formulation.Verdict` on searched values X (N, n_var), without
-        the per-finger detail of a population (the search reads only the verdict)."""
-        return self.formulation.evaluate(self.space.full(X), self.model, backend=self.backend, per_finger=False)
+        the per-finger detail of a population (the search reads only the verdict); ``defer``: see
+        the module docstring."""
+        return self.formulation.evaluate(self.space.full(X), self.model, backend=self.backend, per_finger=False,
+                                         defer=defer)
 
     def reference(self, designs):
         """(feasible, magnitude) of full designs on the sampled numpy reference path (a run's
@@ -78,17 +86,27 @@ class UHexProblem(Problem):
         v = replace(self.formulation, check="sampled").evaluate(designs, self.model, backend="numpy")
         return v.feasible, v.magnitude
 
-    def _evaluate(self, X, out, *args, **kwargs):
+    def _evaluate(self, X, out, *args, defer: bool = False, **kwargs):
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        ev = self.evaluation(X)
+        verdict = self.evaluation(X, defer)
         self.n_designs_evaluated += len(X)
-        magnitude = np.asarray(ev.magnitude, dtype=float)
-        violation = np.asarray(ev.violation, dtype=float)
+        out.update(self._outputs(verdict))
+
+    def judge(self, X) -> dict[str, np.ndarray]:
+        """The outputs (F, G, magnitude) of searched values X (N, n_var), every design judged:
+        what evaluating them without ``defer`` gives (the certification of pending designs)."""
+        return self._outputs(self.evaluation(np.atleast_2d(np.asarray(X, dtype=float))))
+
+    @staticmethod
+    def _outputs(verdict) -> dict[str, np.ndarray]:
+        magnitude = np.asarray(verdict.magnitude, dtype=float)
+        violation = np.asarray(verdict.violation, dtype=float)
         violation = np.where(np.isnan(violation), np.inf, violation)  # never NaN in Deb's comparisons
         f = np.where(np.isfinite(magnitude), -magnitude, NAN_OBJECTIVE)
-        out["F"] = f[:, None]
-        out["G"] = violation[:, None]
-        out["magnitude"] = magnitude
+        out = {"F": f[:, None], "G": violation[:, None], "magnitude": magnitude}
+        if verdict.pending is not None:
+            out["pending"] = verdict.pending
+        return out
 
 
 def objective_to_magnitude(F) -> np.ndarray:

@@ -1,0 +1,98 @@
+"""Deferred certification: certify only the designs whose verdict the algorithm reads.
+
+Under a certified formulation, judging a design that passes the sampled check costs about as
+much as a hundred sampled checks (its cells, :mod:`uhex.certify`); the others are judged by
+the sampled check alone.  The paper's two algorithms read few of those verdicts:
+
+* the GA reads its offspring only through μ+λ survival, which keeps the best μ of
+  parents ∪ offspring by Deb's rules (and the best-so-far record, which reads the best);
+* BB-BC's best-fit crunch reads only the best member of the generation.
+
+So their evaluator (:class:`~.population.BatchEvaluator` with ``defer=True``) leaves the
+sampled-feasible designs *pending*: their objective is already exact (|τ| at the closed pose
+is sampled either way), their violation +∞ until certified.  :func:`settle` then certifies
+pending members, best objective first, until the best ``k`` of ``known`` ∪ ``pop`` by Deb's
+rules are certain:
+
+    repeat:
+        f* ← the k-th best objective of the feasible members ∪ the pending ones (+∞ if fewer than k)
+        certify the pending members with objective ≤ f* (at least BATCH of them, best first)
+    until no pending member has objective ≤ f*
+
+A pending member with objective ≤ f* is among the best k even if every pending member were
+feasible, so it must be certified whatever the others' certificates; one certified beyond those
+is extra work, never a different result.  At the end f* is the k-th best feasible objective,
+and a member still pending cannot be among the best k whatever its certificate: if feasible it
+ranks behind k feasible members with a strictly better objective, if not behind every feasible
+one.  Nor can it improve the best-so-far record (its objective is worse than f*).  So survival,
+the crunch, the record and every later generation are those of full evaluation, bit for bit;
+``tests/test_deferred.py`` holds runs to that.  A design left pending is never certified (the
+GA discards it; BB-BC certifies its last population at the end, so the result's population is
+fully judged).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .population import ArrayPopulation, violation
+
+#: Pending members certified per call at least (best objective first), where fewer must be: the
+#: best sampled-feasible designs often fail certification, and each call costs a few ms of its own.
+BATCH = 16
+
+
+def pending_rows(pop) -> np.ndarray:
+    """Indices of the members of ``pop`` whose verdict waits (none for a fully judged population)."""
+    if not isinstance(pop, ArrayPopulation) or "pending" not in pop.columns:
+        return np.zeros(0, np.int64)
+    return np.flatnonzero(pop.columns["pending"])
+
+
+def settle(problem, pop, k: int, known=None) -> int:
+    """Certify pending members of ``pop`` until the best ``k`` of ``known`` ∪ ``pop`` are certain
+    (see the module docstring); ``known``: a fully judged population (the GA's parents).
+    Writes the certified members' F, G, CV and magnitude in place; returns how many it certified."""
+    waiting = pending_rows(pop)
+    if not len(waiting):
+        return 0
+    F = pop.columns["F"][:, 0]
+    waiting = waiting[np.argsort(F[waiting], kind="stable")]
+    feasible_f = [F[(pop.columns["CV"][:, 0] <= 0) & ~pop.columns["pending"]]]
+    if known is not None and len(known):
+        f, cv = known.get("F", "CV")
+        feasible_f.append(f[cv[:, 0] <= 0, 0])
+    feasible_f = np.concatenate(feasible_f)
+    done = 0
+    while done < len(waiting):
+        rest = waiting[done:]                      # pending, best objective first
+        f_star = _kth_best(np.concatenate([feasible_f, F[rest]]), k)
+        needed = int(np.searchsorted(F[rest], f_star, side="right"))
+        if needed == 0:
+            break
+        rows = rest[:max(needed, BATCH)]
+        _certify(problem, pop, rows)
+        feasible_f = np.concatenate([feasible_f, F[rows][pop.columns["CV"][rows, 0] <= 0]])
+        done += len(rows)
+    return done
+
+
+def settle_all(problem, pop) -> int:
+    """Certify every pending member of ``pop``; returns how many."""
+    rows = pending_rows(pop)
+    if len(rows):
+        _certify(problem, pop, rows)
+    return len(rows)
+
+
+def _kth_best(f: np.ndarray, k: int) -> float:
+    """The k-th smallest of ``f`` (+∞ if it has fewer than k)."""
+    return float(np.partition(f, k - 1)[k - 1]) if len(f) >= k else np.inf
+
+
+def _certify(problem, pop, rows) -> None:
+    out = problem.judge(pop.columns["X"][rows])
+    for key in ("F", "G", "magnitude"):
+        pop.columns[key][rows] = out[key]
+    H = pop.columns.get("H", np.zeros((len(pop), 0)))[rows]
+    pop.columns["CV"][rows] = violation(out["G"], H)
+    pop.columns["pending"][rows] = False

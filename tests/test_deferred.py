@@ -1,0 +1,163 @@
+"""Deferred certification (uhex.optimisers.deferred): the runs are those of full evaluation.
+
+The paper's GA and BB-BC leave the certification of sampled-feasible designs pending and
+certify only what survival and the crunch read; here every run is also made with every design
+certified at evaluation, and the two records must be the same, field by field.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import uhex.optimisers.population as population
+from uhex.model.fingers import load_population
+from uhex.optimisers import deb
+from uhex.optimisers.deferred import BATCH, pending_rows, settle
+from uhex.optimisers.population import ArrayPopulation, violation
+from uhex.optimisers.runner import run_optimizer
+from uhex.problem.formulation import load_formulation
+
+CERTIFIED = load_formulation("certified")
+
+
+def _record(result) -> dict:
+    return {k: v for k, v in result.to_dict().items() if "time" not in k}
+
+
+class _Count:
+    """Counts the designs the problem certifies (UHexProblem.judge and full evaluations)."""
+
+    def __init__(self, monkeypatch):
+        from uhex.problem.problem import UHexProblem
+
+        self.judged = 0
+        judge = UHexProblem.judge
+
+        def counted(problem, X):
+            self.judged += len(X)
+            return judge(problem, X)
+        monkeypatch.setattr(UHexProblem, "judge", counted)
+
+
+def _full_evaluation(monkeypatch):
+    """Every BatchEvaluator judges every design at evaluation (no deferral)."""
+    init = population.BatchEvaluator.__init__
+
+    def undeferred(self, *args, defer=False, **kwargs):
+        init(self, *args, **kwargs)
+    monkeypatch.setattr(population.BatchEvaluator, "__init__", undeferred)
+
+
+@pytest.mark.parametrize("algorithm, space, params, fingers, seed", [
+    ("ga", "experiment1", {}, None, 3),
+    ("ga", "experiment2", {}, None, 3),
+    ("bbbc", "experiment1", {}, None, 3),
+    ("bbbc", "experiment2", {}, None, 3),
+    ("bbbc", "experiment2", {"crunch": "center_of_mass"}, None, 3),
+    ("bbbc", "experiment2", {"elitism": True}, None, 3),
+    ("ga", "experiment2", {}, "default", 2),     # (seeds whose small robust runs find a feasible design)
+    ("bbbc", "experiment2", {}, "default", 3),
+])
+def test_deferred_certification_gives_the_run_of_full_evaluation(monkeypatch, algorithm, space, params, fingers,
+                                                                 seed):
+    formulation = CERTIFIED if fingers is None else CERTIFIED.with_population(load_population(fingers))
+    kwargs = dict(seed=seed, pop_size=80, n_gen=15, formulation=formulation, **params)
+    with monkeypatch.context() as m:
+        count = _Count(m)
+        deferred = run_optimizer(algorithm, space, **kwargs)
+        judged = count.judged
+    _full_evaluation(monkeypatch)
+    full = run_optimizer(algorithm, space, **kwargs)
+    assert _record(deferred) == _record(full)
+    assert deferred.feasible
+    # Deferral certifies fewer designs than the run evaluates where the crunch reads only the best.
+    if algorithm == "bbbc" and not params:
+        assert judged < deferred.evaluations / 4
+
+
+def test_the_paper_formulation_leaves_nothing_pending():
+    from uhex.problem.problem import UHexProblem
+
+    problem = UHexProblem("experiment2", formulation="paper")
+    out = problem.evaluate(np.full((3, problem.n_var), 0.5) * (problem.xl + problem.xu), defer=True,
+                           return_as_dictionary=True)
+    assert "pending" not in out
+
+
+def test_a_bbbc_result_population_is_fully_judged():
+    from pymoo.optimize import minimize
+
+    from uhex.optimisers.bbbc import BBBC
+    from uhex.problem.problem import UHexProblem
+
+    problem = UHexProblem("experiment2", formulation=CERTIFIED)
+    res = minimize(problem, BBBC(pop_size=60, n_gen=5), seed=1, verbose=False)
+    assert not len(pending_rows(res.algorithm.pop))
+    expected = problem.judge(res.pop.get("X"))
+    assert np.array_equal(res.pop.get("G"), expected["G"])
+
+
+# --- settle on a synthetic problem ----------------------------------------------------------------
+
+class _Truth:
+    """A problem whose every verdict is known: row i of X carries its index in X[:, 0]."""
+
+    def __init__(self, F, G):
+        self.F, self.G = F, G
+
+    def judge(self, X):
+        i = X[:, 0].astype(int)
+        return {"F": self.F[i], "G": self.G[i], "magnitude": -self.F[i, 0]}
+
+
+def _population(truth, rows, pending):
+    """Members ``rows`` of the truth as evaluated with ``defer``: the pending ones with G = +∞."""
+    G = np.where(pending[:, None], np.inf, truth.G[rows])
+    pop = ArrayPopulation(np.c_[rows, np.zeros(len(rows))], F=truth.F[rows].copy(), G=G,
+                          H=np.zeros((len(rows), 0)), magnitude=-truth.F[rows, 0], pending=pending.copy())
+    pop.set("CV", violation(G, pop.columns["H"]))
+    return pop
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 60), st.integers(0, 60), st.integers(1, 80), st.integers(0, 2**32 - 1))
+def test_settle_makes_the_best_k_those_of_full_evaluation(n_known, n_new, k, seed):
+    """Parents fully judged, offspring with their sampled-feasible members pending: after settle
+    the best k of parents ∪ offspring by Deb's rules are those of full judgement, in order, and
+    every member left pending is worse than the k-th best."""
+    rng = np.random.default_rng(seed)
+    n = n_known + n_new
+    F = rng.choice(np.linspace(-60, -20, 25), size=(n, 1))      # ties on purpose
+    feasible = rng.random(n) < rng.uniform(0.2, 0.95)
+    G = np.where(feasible, 0.0, rng.choice([1e-9, 0.5, 3.0], size=n))[:, None]
+    sampled_feasible = feasible | (rng.random(n) < 0.5)          # some fail only when certified
+    truth = _Truth(F, G)
+    known = _population(truth, np.arange(n_known), np.zeros(n_known, bool))
+    offspring = np.arange(n_known, n)
+    new = _population(truth, offspring, sampled_feasible[offspring])
+    settle(truth, new, k, known=known)
+    merged = ArrayPopulation.merge(known, new)
+    full = ArrayPopulation.merge(known, _population(truth, offspring, np.zeros(n_new, bool)))
+    top = deb.order(*deb.f_and_cv(merged))[:k]
+    assert np.array_equal(top, deb.order(*deb.f_and_cv(full))[:k])
+    assert not merged.columns["pending"][top].any()
+    left = pending_rows(new)
+    if len(left):
+        f, cv = deb.f_and_cv(full)
+        kth = f[deb.order(f, cv)[k - 1], 0]
+        assert (cv[deb.order(f, cv)[:k], 0] <= 0).all() and (new.get("F")[left, 0] > kth).all()
+
+
+def test_settle_certifies_only_what_the_best_k_need_beyond_one_batch():
+    """300 feasible parents and 300 offspring, all certifiable: settle certifies the offspring
+    better than the parents' 300th and at most a batch more, not the whole generation."""
+    rng = np.random.default_rng(0)
+    F = -rng.uniform(20, 60, size=(600, 1))
+    truth = _Truth(F, np.zeros((600, 1)))
+    known = _population(truth, np.arange(300), np.zeros(300, bool))
+    new = _population(truth, np.arange(300, 600), np.ones(300, bool))
+    certified = settle(truth, new, 300, known=known)
+    needed = int(np.sum(F[300:, 0] <= np.sort(F[:, 0])[299]))
+    assert needed <= certified <= needed + BATCH < 300
