@@ -150,9 +150,9 @@ def test_settle_makes_the_best_k_those_of_full_evaluation(n_known, n_new, k, see
         assert (cv[deb.order(f, cv)[:k], 0] <= 0).all() and (new.get("F")[left, 0] > kth).all()
 
 
-def test_settle_certifies_only_what_the_best_k_need_beyond_one_batch():
-    """300 feasible parents and 300 offspring, all certifiable: settle certifies the offspring
-    better than the parents' 300th and at most a batch more, not the whole generation."""
+def test_settle_certifies_only_what_the_best_k_need():
+    """300 feasible parents and 300 offspring, all certifiable: settle certifies just the
+    offspring among the best 300 of the 600, not the whole generation."""
     rng = np.random.default_rng(0)
     F = -rng.uniform(20, 60, size=(600, 1))
     truth = _Truth(F, np.zeros((600, 1)))
@@ -160,4 +160,15 @@ def test_settle_certifies_only_what_the_best_k_need_beyond_one_batch():
     new = _population(truth, np.arange(300, 600), np.ones(300, bool))
     certified = settle(truth, new, 300, known=known)
     needed = int(np.sum(F[300:, 0] <= np.sort(F[:, 0])[299]))
-    assert needed <= certified <= needed + BATCH < 300
+    assert certified == needed < 300
+
+
+def test_settle_for_the_best_one_certifies_a_batch_at_a_time():
+    """BB-BC's crunch (k = 1): the 20 best designs fail certification, so settle certifies two
+    batches, best first, and the best member is the 21st."""
+    F = -np.linspace(60, 20, 100)[:, None]
+    G = np.where(np.arange(100) < 20, 0.5, 0.0)[:, None]
+    truth = _Truth(F, G)
+    pop = _population(truth, np.arange(100), np.ones(100, bool))
+    assert settle(truth, pop, 1) == 2 * BATCH
+    assert deb.best_index(*deb.f_and_cv(pop)) == 20

@@ -16,7 +16,8 @@ rules are certain:
 
     repeat:
         f* ← the k-th best objective of the feasible members ∪ the pending ones (+∞ if fewer than k)
-        certify the pending members with objective ≤ f* (at least BATCH of them, best first)
+        certify the pending members with objective ≤ f*, best first (at least BATCH of them
+                                                           while fewer than k are known feasible)
     until no pending member has objective ≤ f*
 
 A pending member with objective ≤ f* is among the best k even if every pending member were
@@ -36,8 +37,9 @@ import numpy as np
 
 from .population import ArrayPopulation, violation
 
-#: Pending members certified per call at least (best objective first), where fewer must be: the
-#: best sampled-feasible designs often fail certification, and each call costs a few ms of its own.
+#: Pending members certified per call at least (best objective first) while fewer than k members
+#: are known feasible (BB-BC's k = 1): the best sampled-feasible designs often fail certification,
+#: and each call costs a few ms of its own.  With k feasible known only the needed ones are certified.
 BATCH = 16
 
 
@@ -69,7 +71,7 @@ def settle(problem, pop, k: int, known=None) -> int:
         needed = int(np.searchsorted(F[rest], f_star, side="right"))
         if needed == 0:
             break
-        rows = rest[:max(needed, BATCH)]
+        rows = rest[:needed if len(feasible_f) >= k else max(needed, BATCH)]
         _certify(problem, pop, rows)
         feasible_f = np.concatenate([feasible_f, F[rows][pop.columns["CV"][rows, 0] <= 0]])
         done += len(rows)
