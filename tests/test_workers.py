@@ -90,3 +90,21 @@ def test_the_pool_arms_a_parent_death_mechanism():
         ppid, how = pool.submit(_ppid_and_mechanism, os.getpid()).result(timeout=120)
     assert ppid == os.getpid()
     assert how == ("prctl" if sys.platform.startswith("linux") else "watchdog")
+
+
+def _kernel_threads() -> int:
+    from uhex.backend import get_threads
+
+    return get_threads()
+
+
+def test_the_studys_workers_share_the_cores():
+    """Each of the study's workers runs its kernels on cores // workers threads (numba's default
+    is every core, which oversubscribes the machine as soon as two workers compute at once)."""
+    from uhex.study.reproduce import study_pool
+    from uhex.workers import cores_each
+
+    cores = cores_each(1)
+    for workers in (1, 2):
+        with study_pool(workers) as pool:
+            assert pool.submit(_kernel_threads).result(timeout=300) == max(1, cores // workers)

@@ -36,6 +36,20 @@ class WorkerPool(ProcessPoolExecutor):
                 p.terminate()
 
 
+def cores_each(workers: int) -> int:
+    """Kernel threads for each of ``workers`` processes sharing this machine's cores (at least 1).
+
+    numba's compiled kernels start one thread per core by default; ``workers`` processes doing
+    so at once oversubscribe the cores (on 2 cores, two processes running certified GA and BB-BC
+    runs with 2 threads each took 1.6–1.7 times as long as with 1 each).
+    """
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    return max(1, cores // max(1, int(workers)))
+
+
 def process_pool(max_workers: int, initializer=None, initargs: tuple = ()) -> WorkerPool:
     """A pool of ``max_workers`` spawned processes that end when this process dies.
 

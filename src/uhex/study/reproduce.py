@@ -348,17 +348,24 @@ def _remove_if_empty(folder: Path) -> None:
 
 def _run_pool(s: _Session, todo: list[PlannedRun], unit_jobs: list[Job]) -> None:
     """EC runs, then the study sections' units, in a process pool of spawned workers (each
-    with the default runner); brute force runs afterwards in this process, with
-    ``s.workers`` processes of its own."""
-    from ..workers import process_pool
+    with the default runner, its kernels on its share of the cores); brute force runs
+    afterwards in this process, with ``s.workers`` processes of its own."""
 
     ec = [r for r in todo if r.algorithm != "bruteforce"]
     bf = [r for r in todo if r.algorithm == "bruteforce"]
     s.progress.message(f"  {len(ec)} evolutionary runs and {len(unit_jobs)} section runs on {s.workers} worker processes")
-    pool = process_pool(s.workers)
+    pool = study_pool(s.workers)
     run_on(pool, [_run_job(s, r) for r in ec] + unit_jobs, PoolWatch(s.workers), s.progress.cluster, POLL_S)
     if bf:
         _run_serial(s, bf)
+
+
+def study_pool(workers: int):
+    """The study's ``workers`` spawned processes, each running its kernels on its share of the cores."""
+    from ..backend import set_threads
+    from ..workers import cores_each, process_pool
+
+    return process_pool(workers, initializer=set_threads, initargs=(cores_each(workers),))
 
 
 def _run_dask(s: _Session, todo: list[PlannedRun], unit_jobs: list[Job]) -> None:
