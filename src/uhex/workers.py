@@ -41,7 +41,7 @@ def cores_each(workers: int) -> int:
 
     numba's compiled kernels start one thread per core by default; ``workers`` processes doing
     so at once oversubscribe the cores (on 2 cores, two processes running certified GA and BB-BC
-    runs with 2 threads each took 1.6–1.7 times as long as with 1 each).
+    runs with 2 threads each took 1.5–1.7 times as long as with 1 each).
     """
     try:
         cores = len(os.sched_getaffinity(0))
