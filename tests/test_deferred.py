@@ -27,7 +27,7 @@ def _record(result) -> dict:
 
 
 class _Count:
-    """Counts the designs the problem certifies (UHexProblem.judge and full evaluations)."""
+    """Counts the designs certified through ``UHexProblem.judge`` (deferred certification)."""
 
     def __init__(self, monkeypatch):
         from uhex.problem.problem import UHexProblem

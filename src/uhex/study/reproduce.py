@@ -350,7 +350,6 @@ def _run_pool(s: _Session, todo: list[PlannedRun], unit_jobs: list[Job]) -> None
     """EC runs, then the study sections' units, in a process pool of spawned workers (each
     with the default runner, its kernels on its share of the cores); brute force runs
     afterwards in this process, with ``s.workers`` processes of its own."""
-
     ec = [r for r in todo if r.algorithm != "bruteforce"]
     bf = [r for r in todo if r.algorithm == "bruteforce"]
     s.progress.message(f"  {len(ec)} evolutionary runs and {len(unit_jobs)} section runs on {s.workers} worker processes")
