@@ -108,3 +108,56 @@ def test_the_studys_workers_share_the_cores():
     for workers in (1, 2):
         with study_pool(workers) as pool:
             assert pool.submit(_kernel_threads).result(timeout=300) == max(1, cores // workers)
+
+
+def _take_lock_then_mark(name: str, mark: str) -> None:
+    from pathlib import Path
+
+    from uhex.workers import compile_lock
+
+    Path(mark + ".asking").write_text("asking")
+    with compile_lock(name):
+        Path(mark).write_text("taken")
+
+
+def test_a_second_process_waits_for_the_compile_lock(tmp_path):
+    """While one process holds :func:`uhex.workers.compile_lock` (compiling the kernels), another
+    that asks for it waits; it goes on once the first lets go (then it loads numba's cache)."""
+    import multiprocessing as mp
+
+    from uhex.workers import compile_lock
+
+    name, mark = f"test-{os.getpid()}", tmp_path / "taken"
+    with compile_lock(name):
+        child = mp.get_context("spawn").Process(target=_take_lock_then_mark, args=(name, str(mark)))
+        child.start()
+        asking = tmp_path / "taken.asking"
+        for _ in range(1200):                # until the child asks for the lock (it imports uhex first)
+            if asking.exists() or not child.is_alive():
+                break
+            time.sleep(0.1)
+        time.sleep(2.0)                      # ample time to take a free lock
+        assert asking.exists() and not mark.exists(), "the second process took a lock that was held"
+    child.join(timeout=120)
+    assert child.exitcode == 0 and mark.read_text() == "taken"
+
+
+def test_the_study_pool_compiles_the_certified_kernels_first(monkeypatch):
+    """With certified runs to do, the pool's first task compiles the certified kernels (one worker,
+    while the others run the paper's runs); with paper runs only, nothing is compiled ahead."""
+    from types import SimpleNamespace
+
+    from uhex.study import reproduce
+
+    submitted = []
+    pool = SimpleNamespace(submit=lambda fn, *args: submitted.append(fn))
+    monkeypatch.setattr(reproduce, "study_pool", lambda workers: pool)
+    monkeypatch.setattr(reproduce, "run_on", lambda executor, jobs, *rest: submitted.append(len(jobs)))
+    session = SimpleNamespace(workers=2, model=None, progress=reproduce.StudyProgress())
+    paper = SimpleNamespace(algorithm="ga", formulation="paper", experiment="experiment1")
+    certified = SimpleNamespace(algorithm="bbbc", formulation="certified", experiment="experiment1-certified")
+    reproduce._run_pool(session, [paper, paper], [])
+    assert submitted == [2]
+    submitted.clear()
+    reproduce._run_pool(session, [paper, certified], [])
+    assert submitted == [reproduce._warm_up_certified, 2]

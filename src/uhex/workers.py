@@ -11,15 +11,22 @@ when the last process holding its pipe is gone:
   the parent thread that started it ends;
 - elsewhere (or if ``prctl`` is refused), a daemon thread in the worker that checks every
   :data:`WATCHDOG_INTERVAL_S` seconds whether its parent is still its parent.
+
+:func:`compile_lock` lets processes that start together compile numba's kernels once: the
+first one compiles them and writes numba's cache, the others wait and then load it.
 """
 from __future__ import annotations
 
+import hashlib
 import os
 import signal
 import sys
+import tempfile
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
+from pathlib import Path
 
 #: Seconds between two looks of the fallback watchdog at the parent's pid.
 WATCHDOG_INTERVAL_S = 0.5
@@ -95,3 +102,38 @@ def _watch(parent_pid: int) -> None:
     while os.getppid() == parent_pid:
         time.sleep(WATCHDOG_INTERVAL_S)
     os._exit(1)
+
+
+@contextmanager
+def compile_lock(name: str):
+    """Hold the lock ``name`` of this machine, user, installation and numba cache while compiling.
+
+    Compiling the certified check's kernels takes about a minute on a fresh installation; two
+    processes that start at once (a study's workers) would each compile them.  Under this lock
+    the second one waits until the first has written numba's cache, then loads it in well
+    under a second.  The lock is an ``flock`` on a file in the temporary directory: it ends
+    with its holder, even one killed with ``kill -9``.  Where that is not possible (no
+    ``fcntl``, the file cannot be opened) it is a no-op, and each process compiles alone.
+    """
+    try:
+        import fcntl
+
+        handle = open(_lock_path(name), "a+b")
+    except (ImportError, OSError):
+        yield
+        return
+    with handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _lock_path(name: str) -> Path:
+    """The lock file of :func:`compile_lock`: one per lock name, user, uhex installation and numba cache directory."""
+    import numba
+
+    user = os.getuid() if hasattr(os, "getuid") else os.environ.get("USERNAME", "")
+    where = f"{Path(__file__).resolve().parent}|{numba.config.CACHE_DIR}|{user}"
+    return Path(tempfile.gettempdir()) / f"uhex-{name}-{hashlib.sha1(where.encode()).hexdigest()[:12]}.lock"

@@ -181,11 +181,13 @@ def warm_up(model: ModelConstants | None = None) -> float:
     import time
 
     from ..model.design import published_designs
+    from ..workers import compile_lock
 
     if resolve_backend() != "numba":
         return 0.0
     t0 = time.perf_counter()
-    certify(published_designs(), model, Options(mu_min_deg=1.0, ratio_on="direction"))
+    with compile_lock("certified-kernels"):   # processes that start together compile them once
+        certify(published_designs(), model, Options(mu_min_deg=1.0, ratio_on="direction"))
     return time.perf_counter() - t0
 
 

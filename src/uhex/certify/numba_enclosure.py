@@ -35,9 +35,26 @@ from .enclosure import row_lengths, seed_directions
 #: Quantities of the output, in order (see :func:`enclose`).
 QUANTITIES = ("sB", "sJ", "sG", "sA", "c1", "c2", "l_OA", "psi")
 OPTS = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
-#: The form operations are inlined by numba itself: LLVM leaves them as calls inside the
-#: dual operations, passing 7-tuples through memory (≈ 4× slower per cell).
-FORM_OPTS = dict(OPTS, inline="always")
+#: Functions (module, qualified name) into which numba inlines the form operations they call:
+#: the lane loops of :mod:`.numba_lanes` (:func:`inlining_forms`).
+_INLINING: set[tuple[str, str]] = set()
+
+
+def _inline_into_lane_loops(expr, caller, callee) -> bool:
+    """numba's inlining cost model for the form operations: inline them into the hot lane
+    loops only.  There LLVM would leave them as calls passing 7-tuples through memory, and the
+    loops would not vectorise; inlined into every one-cell function as well, they cost about
+    half of the certified kernels' first compile, for no measurable speed."""
+    return (caller.func_id.modname, caller.func_id.func_qualname) in _INLINING
+
+
+def inlining_forms(fn):
+    """``njit(**OPTS)`` with the form operations ``fn`` calls inlined by numba (a hot lane loop)."""
+    _INLINING.add((fn.__module__, fn.__qualname__))
+    return njit(**OPTS)(fn)
+
+
+FORM_OPTS = dict(OPTS, inline=_inline_into_lane_loops)
 SQRT, HALF_RSQRT, RECIP, NEG_RECIP2 = (POWERS[k] for k in ("sqrt", "half_rsqrt", "recip", "neg_recip2"))
 
 

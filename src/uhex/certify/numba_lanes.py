@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numba import njit, prange, uint64
 
-from .numba_enclosure import (FORM_OPTS, I_A11, I_A12, I_AH2, I_BK2, I_FG2, I_GH2, I_INV_BK2, I_INV_GF2,
+from .numba_enclosure import (FORM_OPTS, inlining_forms, I_A11, I_A12, I_AH2, I_BK2, I_FG2, I_GH2, I_INV_BK2, I_INV_GF2,
                               I_INV_RHO2, I_R, I_RHO2, HALF_RSQRT, NEG_RECIP2, OPTS, RECIP, SQRT, _down,
                               _fmul_by_constant, _judge, _judge_ratio, _psi, _rounded, _unpair, _up, angle, const,
                               cos_sin, fadd,
@@ -87,7 +87,7 @@ def _put(S, slot, l, d):
 A_, B_, O_ = 0, 1, 2
 
 
-@njit(**OPTS)
+@inlining_forms
 def _add(S):
     O, A, B = _at(O_), _at(A_), _at(B_)
     for k in range(3):
@@ -96,7 +96,7 @@ def _add(S):
             _set(S, O, k, l, fadd(_get(S, A, k, l), _get(S, B, k, l)))
 
 
-@njit(**OPTS)
+@inlining_forms
 def _sub(S):
     """add(a, neg(b))."""
     O, A, B = _at(O_), _at(A_), _at(B_)
@@ -106,7 +106,7 @@ def _sub(S):
             _set(S, O, k, l, fadd(_get(S, A, k, l), fneg(_get(S, B, k, l))))
 
 
-@njit(**OPTS)
+@inlining_forms
 def _neg(S):
     O, A = _at(O_), _at(A_)
     for k in range(3):
@@ -115,7 +115,7 @@ def _neg(S):
             _set(S, O, k, l, fneg(_get(S, A, k, l)))
 
 
-@njit(**OPTS)
+@inlining_forms
 def _scale(S):
     """scale(a, s) with each lane's s in the first LANES entries of work slot 1."""
     O, A, B = _at(O_), _at(A_), _at(B_)
@@ -125,7 +125,7 @@ def _scale(S):
             _set(S, O, k, l, fscale(_get(S, A, k, l), S[B + l]))
 
 
-@njit(**OPTS)
+@inlining_forms
 def _mul(S):
     """(fg)' = f'·g + f·g', as the one-cell mul."""
     O, A, B = _at(O_), _at(A_), _at(B_)
@@ -142,7 +142,7 @@ def _finite(w):
     return abs(w[0]) + flin(w) + fquad(w) + w[6] < math.inf
 
 
-@njit(**OPTS)
+@inlining_forms
 def _cmul(S):
     """The one-cell cmul (a a constant dual): the general product in a lane whose b is not finite."""
     O, A, B = _at(O_), _at(A_), _at(B_)
@@ -162,7 +162,7 @@ def _cmul(S):
                 _put(S, O_, j, mul(_dual(S, A_, j), b))
 
 
-@njit(**OPTS)
+@inlining_forms
 def _unary(S, value_k, value_p, factor_k, factor_p):
     """The one-cell sqrt or recip: g(a) and (its factor)·a'.  fapply's Taylor branch for every
     lane at once; fapply itself in a lane where that branch is not the one it takes."""

@@ -12,7 +12,8 @@ store (:mod:`uhex.study.lock`); a second one is refused before it does anything.
 The compiled kernel is warmed up (:func:`uhex.backend.warm_up`) before the first timed run,
 in this process and in every worker process, and the certified check's kernels
 (:func:`uhex.certify.warm_up`) before the first certified run, so no run's time includes
-compilation.
+compilation.  With worker processes, the first task of the pool compiles the certified
+kernels while the other workers run the paper's runs.
 """
 from __future__ import annotations
 
@@ -86,10 +87,17 @@ def _warm_up(model: ModelConstants, formulation: str | None = None) -> None:
 
         warm_up(model)
         _warm.add("sampled")
-    if formulation is not None and "certified" not in _warm and _is_certified(formulation):
-        from ..certify import warm_up as warm_up_certified
+    if formulation is not None and _is_certified(formulation):
+        _warm_up_certified(model)
 
-        warm_up_certified(model)
+
+def _warm_up_certified(model: ModelConstants) -> None:
+    """The certified check's kernels, once per process; processes that start together compile
+    them once (:func:`uhex.workers.compile_lock`), the others load them."""
+    if "certified" not in _warm:
+        from ..certify import warm_up
+
+        warm_up(model)
         _warm.add("certified")
 
 
@@ -354,6 +362,11 @@ def _run_pool(s: _Session, todo: list[PlannedRun], unit_jobs: list[Job]) -> None
     bf = [r for r in todo if r.algorithm == "bruteforce"]
     s.progress.message(f"  {len(ec)} evolutionary runs and {len(unit_jobs)} section runs on {s.workers} worker processes")
     pool = study_pool(s.workers)
+    if any(_is_certified(r.formulation) for r in ec) or any(_is_certified(j.args[1].definition["formulation"])
+                                                            for j in unit_jobs):
+        # First in the queue: one worker compiles the certified kernels while the others run the
+        # paper's runs; the others load them when their first certified run comes.
+        pool.submit(_warm_up_certified, s.model)
     run_on(pool, [_run_job(s, r) for r in ec] + unit_jobs, PoolWatch(s.workers), s.progress.cluster, POLL_S)
     if bf:
         _run_serial(s, bf)
