@@ -498,6 +498,29 @@ def test_each_lane_operation_is_the_one_cell_operation_bit_for_bit():
             assert compare(op, A, B, s, rows, n + 1) == lanes.LANES, (op, trial)
 
 
+def test_the_first_covers_pose_table_is_what_fill_pose_computes_bit_for_bit():
+    """The bisection fills the first cover's pose inputs (the same for every design) by copying
+    rows of ``pose_table``; a copied lane must hold exactly the bits ``fill_pose`` computes
+    there, for each lane and for cells of the grid cover and of random sizes."""
+    pytest.importorskip("numba")
+    from uhex.certify import numba_enclosure, numba_lanes as lanes
+    from uhex.certify.cells import domain_cells
+
+    rng = np.random.default_rng(5)
+    a, c, w = rng.uniform(0, 79, 40), rng.uniform(0, 89, 40), rng.uniform(1e-3, 8, 40)
+    cells = np.vstack([domain_cells(MODEL, 7.0), np.stack([a, np.minimum(a + w, 80), c, np.minimum(c + w, 90)], 1)])
+    dseed = numba_enclosure._seed_partials(MODEL)
+    table = lanes.pose_table(np.ascontiguousarray(cells, dtype=float), dseed)
+    n = (lanes.COSP + 2) * lanes.DUAL
+    for i, cell in enumerate(cells):
+        lane = i % lanes.LANES
+        computed = rng.normal(size=n)
+        copied = computed.copy()
+        lanes.fill_pose(computed, lane, cell, dseed)
+        lanes.copy_pose(copied, lane, table[i])
+        assert np.array_equal(computed.view(np.uint64), copied.view(np.uint64)), i
+
+
 def test_a_cells_verdict_does_not_depend_on_its_neighbours_in_a_batch(monkeypatch):
     """Cells are judged LANES at a time; the same cells in another order and batch (and a last
     batch that is not full) get the same bits, on designs with dead points and artefacts."""

@@ -16,7 +16,7 @@ from numba import njit, prange
 
 from ..model.constants import ModelConstants
 from .numba_enclosure import OPTS, STATUS, _seed_partials, constants_of_rows, judged, model_vector, window_limits
-from .numba_lanes import DUAL, LANES, construction, fill_design, judge_cells_of_one_design
+from .numba_lanes import DUAL, LANES, construction, fill_design, judge_cells_of_one_design, pose_table
 
 #: The kind of a design's outcome in :func:`bisect` (NONE: certified).
 NONE, FAILS, UNDECIDED = 0, 1, 2
@@ -65,15 +65,20 @@ def _hull(a, b, out):
 
 
 @njit(**OPTS)
-def _design(x, k, Lp, start, mv, dseed, limits, threshold, torque, actuator, columns, grid, m_max, p_max,
+def _design(x, k, Lp, start, poses, mv, dseed, limits, threshold, torque, actuator, columns, grid, m_max, p_max,
             min_cell, max_cells, per_round, reversal, tape, n_slots, outs, out_cell, out_pose, out_col):
-    """One design's bisection; returns (kind, cells enclosed, measure) and fills out_*."""
+    """One design's bisection; returns (kind, cells enclosed, measure) and fills out_*.
+
+    ``poses``: the pose inputs of the ``start`` cells (:func:`.numba_lanes.pose_table`), the
+    same for every design; a pool cell's origin is its row there, −1 for a child.
+    """
     n_col = len(STATUS)
     scratch = np.zeros(n_slots * DUAL)   # the tape's slots; every lane holds this design
     for lane in range(LANES):
         fill_design(scratch, lane, x, k, Lp, mv)
     pool = start.copy()
     n = start.shape[0]
+    origin = np.arange(n)
     holds = np.zeros((n, n_col), np.bool_)
     fails = np.zeros((n, n_col), np.bool_)
     deficit = np.zeros((n, n_col))
@@ -105,8 +110,8 @@ def _design(x, k, Lp, start, mv, dseed, limits, threshold, torque, actuator, col
             if now[i]:
                 rows[j] = i
                 j += 1
-        judge_cells_of_one_design(scratch, tape, outs, k, pool, rows, m, dseed, limits, threshold, torque, actuator,
-                                  holds, fails, deficit, sense, 0)
+        judge_cells_of_one_design(scratch, tape, outs, k, pool, origin, poses, rows, m, dseed, limits, threshold,
+                                  torque, actuator, holds, fails, deficit, sense, 0)
         used += m
         # Which cells hold, fail, or stay undecided (bad: failing, or undecided at the limit).
         any_bad = False
@@ -160,8 +165,8 @@ def _design(x, k, Lp, start, mv, dseed, limits, threshold, torque, actuator, col
             # An undecided cell at the finest size: a proven violation at its centre?
             centre[0, 0] = centre[0, 1] = 0.5 * (box[0] + box[1])
             centre[0, 2] = centre[0, 3] = 0.5 * (box[2] + box[3])
-            judge_cells_of_one_design(scratch, tape, outs, k, centre, np.zeros(1, np.int64), 1, dseed, limits,
-                                      threshold, torque, actuator, holds, fails, deficit, sense, 0)
+            judge_cells_of_one_design(scratch, tape, outs, k, centre, np.full(1, -1), poses, np.zeros(1, np.int64), 1,
+                                      dseed, limits, threshold, torque, actuator, holds, fails, deficit, sense, 0)
             for c_ in columns:
                 if fails[0, c_]:
                     out_col[1] = c_
@@ -174,6 +179,7 @@ def _design(x, k, Lp, start, mv, dseed, limits, threshold, torque, actuator, col
             if undecided[j]:
                 n_kids += 4 if grid else 2
         nxt = np.empty((n_kids + n - m, 4))
+        nxt_origin = np.full(n_kids + n - m, -1)
         at = 0
         for j in range(m):
             if undecided[j]:
@@ -182,8 +188,9 @@ def _design(x, k, Lp, start, mv, dseed, limits, threshold, torque, actuator, col
             if not now[i]:
                 for q in range(4):
                     nxt[at, q] = pool[i, q]
+                nxt_origin[at] = origin[i]
                 at += 1
-        pool, n = nxt, at
+        pool, origin, n = nxt, nxt_origin, at
     return NONE, used, 0.0
 
 
@@ -197,13 +204,13 @@ def _first(columns, flags, want):
 
 
 @njit(parallel=True, **OPTS)
-def _bisect_all(designs, consts, lps, todo, start, mv, dseed, limits, threshold, torque, actuator, columns, grid,
-                m_max, p_max, min_cell, max_cells, per_round, reversal, tape, n_slots, outs, kind, used, measure, cell,
-                pose, col):
+def _bisect_all(designs, consts, lps, todo, start, poses, mv, dseed, limits, threshold, torque, actuator, columns,
+                grid, m_max, p_max, min_cell, max_cells, per_round, reversal, tape, n_slots, outs, kind, used, measure,
+                cell, pose, col):
     for t in prange(len(todo)):
         d = todo[t]
         kind[t], used[t], measure[t] = _design(
-            designs[d], consts[d], lps[d], start, mv, dseed, limits, threshold, torque, actuator, columns, grid,
+            designs[d], consts[d], lps[d], start, poses, mv, dseed, limits, threshold, torque, actuator, columns, grid,
             m_max, p_max, min_cell, max_cells, per_round, reversal, tape, n_slots, outs, cell[t], pose[t], col[t])
 
 
@@ -225,8 +232,9 @@ def bisect(designs, Lp, model: ModelConstants, options, todo, start, min_cell_de
     cell, pose, col = np.full((m, 4), np.nan), np.full((m, 2), np.nan), np.full((m, 2), -1, np.int64)
     m_max, p_max = model.closed_pose_deg
     tape = construction(bool(torque), bool(actuator))
-    _bisect_all(designs, constants_of_rows(designs, model, todo), Lp, todo, np.ascontiguousarray(start, dtype=float),
-                model_vector(model), _seed_partials(model), window_limits(model),
+    start, dseed = np.ascontiguousarray(start, dtype=float), _seed_partials(model)
+    _bisect_all(designs, constants_of_rows(designs, model, todo), Lp, todo, start, pose_table(start, dseed),
+                model_vector(model), dseed, window_limits(model),
                 float(threshold), torque, actuator, np.asarray(columns, dtype=np.int64), model.sweep_mode == "grid",
                 float(m_max), float(p_max), float(min_cell_deg), int(max_cells), int(per_round), bool(reversal),
                 tape.rows, tape.n_slots, tape.outputs, kind, used, measure, cell, pose, col)

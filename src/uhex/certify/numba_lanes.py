@@ -405,6 +405,39 @@ def fill_pose(S, l, cell, dseed):
     _put(S, COSP + 1, l, s)
 
 
+#: The pose inputs' slots (cos1 … sinP, contiguous) and their values per cell: 6 duals of 3 forms.
+POSE_SLOTS = range(COS1, COSP + 2)
+POSE_VALUES = len(POSE_SLOTS) * 3 * 7
+
+
+@njit(**OPTS)
+def pose_table(cells, dseed):
+    """Row i: what :func:`fill_pose` puts in a lane for cells[i], so that cells every design
+    encloses (the first cover) are filled by a copy (:func:`copy_pose`), bit for bit the same."""
+    S = np.zeros((COSP + 2) * DUAL)
+    table = np.empty((cells.shape[0], POSE_VALUES))
+    for i in range(cells.shape[0]):
+        fill_pose(S, 0, cells[i], dseed)
+        j = 0
+        for slot in range(COS1, COSP + 2):
+            for k in range(3):
+                for c in range(7):
+                    table[i, j] = S[slot * DUAL + k * FORM + c * LANES]
+                    j += 1
+    return table
+
+
+@njit(**OPTS)
+def copy_pose(S, l, row):
+    """Lane l's pose inputs from a row of :func:`pose_table`."""
+    j = 0
+    for slot in range(COS1, COSP + 2):
+        for k in range(3):
+            for c in range(7):
+                S[slot * DUAL + k * FORM + c * LANES + l] = row[j]
+                j += 1
+
+
 @njit(**OPTS)
 def fill_design(S, l, x, k, Lp, mv):
     """Lane l's design: its lengths, Lp, the model's points, its constants k (:func:`.numba_enclosure._constants`)."""
@@ -469,15 +502,20 @@ def judge_lane(S, l, k, outs, limits, threshold, torque, actuator, holds, fails,
 
 
 @njit(**OPTS)
-def judge_cells_of_one_design(S, rows, outs, k, cells, at, count, dseed, limits, threshold, torque, actuator,
-                              holds, fails, deficit, sense, first_row):
+def judge_cells_of_one_design(S, rows, outs, k, cells, origin, poses, at, count, dseed, limits, threshold, torque,
+                              actuator, holds, fails, deficit, sense, first_row):
     """Cells ``cells[at[0:count]]`` of the design whose inputs :func:`fill_design` put in every lane,
     in batches of LANES, into rows first_row, first_row + 1, … (the last batch's spare lanes
-    repeat its last cell)."""
+    repeat its last cell).  A cell i with origin[i] ≥ 0 takes its pose inputs from row
+    origin[i] of ``poses`` (:func:`pose_table`), any other computes them."""
     for b in range(0, count, LANES):
         m = min(LANES, count - b)
         for l in range(LANES):
-            fill_pose(S, l, cells[at[b + min(l, m - 1)]], dseed)
+            i = at[b + min(l, m - 1)]
+            if origin[i] >= 0:
+                copy_pose(S, l, poses[origin[i]])
+            else:
+                fill_pose(S, l, cells[i], dseed)
         run(S, rows)
         for l in range(m):
             judge_lane(S, l, k, outs, limits, threshold, torque, actuator, holds, fails, deficit, sense,
