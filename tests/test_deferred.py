@@ -35,9 +35,9 @@ class _Count:
         self.judged = 0
         judge = UHexProblem.judge
 
-        def counted(problem, X):
+        def counted(problem, X, **kwargs):
             self.judged += len(X)
-            return judge(problem, X)
+            return judge(problem, X, **kwargs)
         monkeypatch.setattr(UHexProblem, "judge", counted)
 
 
@@ -107,9 +107,15 @@ class _Truth:
     def __init__(self, F, G):
         self.F, self.G = F, G
 
-    def judge(self, X):
+    def judge(self, X, exact_failures=True):
+        """As ``UHexProblem.judge``: with ``exact_failures=False`` an infeasible member stays
+        pending, its G +∞ (its violation would cost the sampled μ check)."""
         i = X[:, 0].astype(int)
-        return {"F": self.F[i], "G": self.G[i], "magnitude": -self.F[i, 0]}
+        out = {"F": self.F[i], "G": self.G[i], "magnitude": -self.F[i, 0]}
+        if not exact_failures:
+            failed = self.G[i, 0] > 0
+            out.update(G=np.where(failed[:, None], np.inf, self.G[i]), pending=failed)
+        return out
 
 
 def _population(truth, rows, pending):
@@ -126,7 +132,8 @@ def _population(truth, rows, pending):
 def test_settle_makes_the_best_k_those_of_full_evaluation(n_known, n_new, k, seed):
     """Parents fully judged, offspring with their sampled-feasible members pending: after settle
     the best k of parents ∪ offspring by Deb's rules are those of full judgement, in order, and
-    every member left pending is worse than the k-th best."""
+    every member left pending is worse than the k-th best or infeasible (one that failed
+    certification once k members were known feasible keeps no violation)."""
     rng = np.random.default_rng(seed)
     n = n_known + n_new
     F = rng.choice(np.linspace(-60, -20, 25), size=(n, 1))      # ties on purpose
@@ -147,7 +154,8 @@ def test_settle_makes_the_best_k_those_of_full_evaluation(n_known, n_new, k, see
     if len(left):
         f, cv = deb.f_and_cv(full)
         kth = f[deb.order(f, cv)[k - 1], 0]
-        assert (cv[deb.order(f, cv)[:k], 0] <= 0).all() and (new.get("F")[left, 0] > kth).all()
+        infeasible = truth.G[offspring[left], 0] > 0
+        assert (cv[deb.order(f, cv)[:k], 0] <= 0).all() and ((new.get("F")[left, 0] > kth) | infeasible).all()
 
 
 def test_settle_certifies_only_what_the_best_k_need():

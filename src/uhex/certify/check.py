@@ -122,7 +122,8 @@ def cell_judge(designs, Lp, model, options: Options, rows=None):
 
 def certify(designs, model: ModelConstants | None = None, options: Options = Options(), *,
             min_cell_deg: float = MIN_CELL_DEG, initial_cell_deg: float = FIRST_CELL_DEG,
-            max_cells: int = MAX_CELLS, fingers=None, sampled=None, sign_reversal: bool = True) -> CertifiedResult:
+            max_cells: int = MAX_CELLS, fingers=None, sampled=None, sign_reversal: bool = True,
+            exact_failures: bool = True) -> CertifiedResult:
     """Certify designs (N, 9) over the model's continuous pose domain (see module docstring).
 
     ``options``: the transmission constraint and how the torque ratio is judged (:class:`Options`).
@@ -134,7 +135,11 @@ def certify(designs, model: ModelConstants | None = None, options: Options = Opt
     :func:`~uhex.backend.evaluate_fingers` returns it) when the caller has already made it on
     the backend in force; it is then not made again.  ``sign_reversal=False`` leaves out the
     proof by sign reversal (docs/certified.md): the same designs are certified, the others
-    found failing later (for the tests that hold it to that).
+    found failing later (for the tests that hold it to that).  ``exact_failures=False`` leaves
+    out the sampled μ of the designs the cells do not certify (step 1 of the method): they are
+    not certified either way, but their violation, failing constraint and pose are then the
+    cells' alone (for a caller that reads only whether they are certified:
+    :mod:`uhex.optimisers.deferred`).
     """
     model = model or load_model()
     designs = np.atleast_2d(np.asarray(designs, dtype=float))
@@ -164,7 +169,7 @@ def certify(designs, model: ModelConstants | None = None, options: Options = Opt
     else:
         status = cell_judge(designs, Lp, model, options, rows=todo)
         _bisect(todo, model, res, status, min_cell_deg, initial_cell_deg, max_cells, sign_reversal=sign_reversal)
-    if options.mu_min_deg > 0:
+    if options.mu_min_deg > 0 and exact_failures:
         # A certified design has μ ≥ μ_min at every pose, the sampled ones included, so only
         # the others can fail the sampled μ; where one does, that sampled pose is its verdict.
         _sampled_transmission(designs, todo[~res.certified[todo]], model, options, res, lengths)

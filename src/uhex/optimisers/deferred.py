@@ -22,7 +22,10 @@ rules are certain:
 
 A pending member with objective ≤ f* is among the best k even if every pending member were
 feasible, so it must be certified whatever the others' certificates; one certified beyond those
-is extra work, never a different result.  At the end f* is the k-th best feasible objective,
+is extra work, never a different result.  Once k members are known feasible, a member that then
+fails certification cannot be among the best k either (it ranks behind every feasible one), so
+its violation is not needed: it stays pending, known infeasible, and the sampled μ check that
+would grade it (``certify(exact_failures=False)``, a few ms per call) is left out.  At the end f* is the k-th best feasible objective,
 and a member still pending cannot be among the best k whatever its certificate: if feasible it
 ranks behind k feasible members with a strictly better objective, if not behind every feasible
 one.  Nor can it improve the best-so-far record (its objective is worse than f*).  So survival,
@@ -71,8 +74,9 @@ def settle(problem, pop, k: int, known=None) -> int:
         needed = int(np.searchsorted(F[rest], f_star, side="right"))
         if needed == 0:
             break
-        rows = rest[:needed if len(feasible_f) >= k else max(needed, BATCH)]
-        _certify(problem, pop, rows)
+        enough = len(feasible_f) >= k
+        rows = rest[:needed if enough else max(needed, BATCH)]
+        _certify(problem, pop, rows, exact_failures=not enough)
         feasible_f = np.concatenate([feasible_f, F[rows][pop.columns["CV"][rows, 0] <= 0]])
         done += len(rows)
     return done
@@ -91,10 +95,12 @@ def _kth_best(f: np.ndarray, k: int) -> float:
     return float(np.partition(f, k - 1)[k - 1]) if len(f) >= k else np.inf
 
 
-def _certify(problem, pop, rows) -> None:
-    out = problem.judge(pop.columns["X"][rows])
+def _certify(problem, pop, rows, exact_failures: bool = True) -> None:
+    """Judge members ``rows``; with ``exact_failures=False`` those that fail certification may
+    stay pending (CV +∞), when their violation would cost the sampled μ check to know."""
+    out = problem.judge(pop.columns["X"][rows], exact_failures=exact_failures)
     for key in ("F", "G", "magnitude"):
         pop.columns[key][rows] = out[key]
     H = pop.columns.get("H", np.zeros((len(pop), 0)))[rows]
     pop.columns["CV"][rows] = violation(out["G"], H)
-    pop.columns["pending"][rows] = False
+    pop.columns["pending"][rows] = out.get("pending", False)

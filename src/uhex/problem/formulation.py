@@ -94,7 +94,7 @@ class Formulation:
         return model.replace(**changes, sources=sources)
 
     def evaluate(self, designs, model: ModelConstants, backend: str | None = None,
-                 per_finger: bool = True, defer: bool = False) -> "Verdict":
+                 per_finger: bool = True, defer: bool = False, exact_failures: bool = True) -> "Verdict":
         """Judge designs (N, 9) under this formulation on ``model`` (applied first).
 
         ``backend`` is passed to :func:`uhex.evaluate` for the sampled check; the certified
@@ -103,13 +103,18 @@ class Formulation:
         detail, certifying only what the verdict needs (:func:`.population.judge_population`).
         ``defer=True`` (a certified formulation): certify nothing yet; the designs that pass the
         sampled check are left *pending* (``Verdict.pending``; :mod:`uhex.optimisers.deferred`).
+        ``exact_failures=False`` (a certified formulation): certify, but leave the designs that
+        fail certification pending too, their violation unknown, when it would take the sampled
+        μ check to know it (``certify(exact_failures=False)``): for a caller that needs to know
+        only that they are infeasible (on a finger population, with ``per_finger=False``).
         """
         model = self.apply(model)
         designs = np.atleast_2d(np.asarray(designs, dtype=float))
         if self.population is not None:
             from .population import judge_population
 
-            return judge_population(self, designs, model, self.population, backend, per_finger, defer)
+            return judge_population(self, designs, model, self.population, backend, per_finger, defer,
+                                    exact_failures)
         if self.certified and defer:
             # certify's own first step (its sampled check, on the backend it follows): what it
             # gives a design failing a sampled pose is this, and it certifies the others.
@@ -118,8 +123,13 @@ class Formulation:
         if self.certified:
             from ..certify import certify
 
-            res = certify(designs, model, self.options())
-            return Verdict(self.name, res.certified, res.violation, res.magnitude, res)
+            options = self.options()
+            res = certify(designs, model, options, exact_failures=exact_failures)
+            if exact_failures or options.mu_min_deg <= 0:
+                return Verdict(self.name, res.certified, res.violation, res.magnitude, res)
+            failed = res.sampled_feasible & ~res.certified      # their sampled μ was not checked
+            return Verdict(self.name, res.certified, np.where(failed, np.nan, res.violation), res.magnitude, res,
+                           failed)
         ev = sampled_evaluate(designs, model, **({} if backend is None else {"backend": backend}))
         return Verdict(self.name, ev.feasible, ev.violation, ev.magnitude, ev)
 
@@ -158,6 +168,7 @@ class Verdict:
     detail: object
     #: Designs not judged yet (``evaluate(defer=True)``): sampled-feasible, to be certified;
     #: their ``feasible`` is False and ``violation`` NaN until then (None: every design judged).
+    #: With ``evaluate(exact_failures=False)``: the designs known infeasible whose violation is not.
     pending: np.ndarray | None = None
 
     @classmethod

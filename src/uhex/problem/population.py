@@ -65,7 +65,8 @@ class FingerVerdicts:
 
 
 def judge_population(formulation, designs, model: ModelConstants, population: Population,
-                     backend: str | None = None, per_finger: bool = True, defer: bool = False):
+                     backend: str | None = None, per_finger: bool = True, defer: bool = False,
+                     exact_failures: bool = True):
     """The :class:`~uhex.problem.formulation.Verdict` of designs (N, 9) on ``population`` under
     ``formulation`` (its model ``model`` already applied); ``detail`` is a :class:`FingerVerdicts`.
 
@@ -74,6 +75,9 @@ def judge_population(formulation, designs, model: ModelConstants, population: Po
     a certified formulation, since the other designs' fingers are left uncertified.
     ``defer=True`` certifies nothing yet: the designs that would be certified are left pending
     (:meth:`~uhex.problem.formulation.Verdict.deferred`), with the magnitude certifying gives them.
+    ``exact_failures=False`` (with ``per_finger=False``): a design that some finger's cells do not
+    certify stays pending, known infeasible, its violation unknown when it would take that
+    finger's sampled μ check to know it (:meth:`~uhex.problem.formulation.Formulation.evaluate`).
     """
     from .formulation import Verdict
 
@@ -99,9 +103,11 @@ def judge_population(formulation, designs, model: ModelConstants, population: Po
     if defer and same:   # (on another backend the certificates' magnitudes come from certify's own sampled check)
         _, violation, magnitude = population.combine(ev.feasible, ev.violation, ev.magnitude)
         return Verdict.deferred(formulation.name, everywhere, violation, magnitude)
-    res = certify(designs[rows], model, formulation.options(),
+    options = formulation.options()
+    exact_failures = exact_failures or per_finger or options.mu_min_deg <= 0
+    res = certify(designs[rows], model, options,
                   fingers=([f.Lp for f in distinct], [f.Lm for f in distinct]),
-                  sampled=ev.take(rows).fingers(first) if same else None)
+                  sampled=ev.take(rows).fingers(first) if same else None, exact_failures=exact_failures)
     by_key = {k: res.finger(j, len(distinct)) for j, k in enumerate(dict.fromkeys(seen))}
     certificates = [by_key[k] for k in seen]
 
@@ -121,7 +127,11 @@ def judge_population(formulation, designs, model: ModelConstants, population: Po
     if per_finger:
         detail = FingerVerdicts(population, feasible, of_fingers("violation"), magnitude, ev.tau_mcp, ev.tau_pip,
                                 of_fingers("failing"), certificates)
-    return Verdict(formulation.name, *verdict, detail)
+    if exact_failures:
+        return Verdict(formulation.name, *verdict, detail)
+    failed = np.zeros(len(designs), bool)     # some finger's sampled μ was not checked
+    failed[rows] = everywhere[rows] & ~verdict[0][rows]
+    return Verdict(formulation.name, verdict[0], np.where(failed, np.nan, verdict[1]), verdict[2], detail, failed)
 
 
 class PopulationFigures:

@@ -70,12 +70,12 @@ class UHexProblem(Problem):
                          xl=np.asarray(self.space.lower, dtype=float), xu=np.asarray(self.space.upper, dtype=float),
                          vtype=float, requires_kwargs=True, **kwargs)
 
-    def evaluation(self, X, defer: bool = False):
+    def evaluation(self, X, defer: bool = False, exact_failures: bool = True):
         """The formulation's :class:`~.formulation.Verdict` on searched values X (N, n_var), without
-        the per-finger detail of a population (the search reads only the verdict); ``defer``: see
-        the module docstring."""
+        the per-finger detail of a population (the search reads only the verdict); ``defer`` and
+        ``exact_failures``: see the module docstring and :meth:`.formulation.Formulation.evaluate`."""
         return self.formulation.evaluate(self.space.full(X), self.model, backend=self.backend, per_finger=False,
-                                         defer=defer)
+                                         defer=defer, exact_failures=exact_failures)
 
     def reference(self, designs):
         """(feasible, magnitude) of full designs on the sampled numpy reference path (a run's
@@ -92,10 +92,12 @@ class UHexProblem(Problem):
         self.n_designs_evaluated += len(X)
         out.update(self._outputs(verdict))
 
-    def judge(self, X) -> dict[str, np.ndarray]:
+    def judge(self, X, exact_failures: bool = True) -> dict[str, np.ndarray]:
         """The outputs (F, G, magnitude) of searched values X (N, n_var), every design judged:
-        what evaluating them without ``defer`` gives (the certification of pending designs)."""
-        return self._outputs(self.evaluation(np.atleast_2d(np.asarray(X, dtype=float))))
+        what evaluating them without ``defer`` gives (the certification of pending designs).
+        ``exact_failures=False``: the designs that fail certification may stay pending (their
+        G +∞), when knowing their violation would take more work."""
+        return self._outputs(self.evaluation(np.atleast_2d(np.asarray(X, dtype=float)), exact_failures=exact_failures))
 
     @staticmethod
     def _outputs(verdict) -> dict[str, np.ndarray]:
