@@ -180,3 +180,93 @@ def test_settle_for_the_best_one_certifies_a_batch_at_a_time():
     pop = _population(truth, np.arange(100), np.ones(100, bool))
     assert settle(truth, pop, 1) == 2 * BATCH
     assert deb.best_index(*deb.f_and_cv(pop)) == 20
+
+
+# --- the Pareto survival: NSGA-II's and MO-BBBC's rank and crowding ----------------------------------
+
+class _FrontTruth:
+    """As :class:`_Truth` for a pymoo population: G of every member is known, X[:, 0] its index."""
+
+    def __init__(self, G):
+        self.G, self.judged = G, 0
+
+    def has_constraints(self):
+        return True
+
+    def judge(self, X):
+        self.judged += len(X)
+        return self.G[X[:, 0].astype(int)]
+
+
+def _pymoo_population(F, G, pending):
+    from pymoo.core.population import Population
+
+    n = len(F)
+    shown = np.where(pending[:, None], np.inf, G)
+    pop = Population.new("X", np.c_[np.arange(n), np.zeros(n)], "F", F, "G", shown, "pending", pending * 1.0)
+    pop.set("CV", violation(shown, np.zeros((n, 0))))
+    return pop
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.integers(2, 80), st.integers(1, 60), st.integers(2, 3), st.integers(0, 2**32 - 1))
+def test_the_settled_rank_and_crowding_survival_is_that_of_full_evaluation(n, n_survive, n_obj, seed):
+    """Members with random objectives on a coarse grid (ties and duplicates on purpose), some
+    feasible, some infeasible, the sampled-feasible ones pending: the settled survival keeps
+    the very members, in the same order, with the same ranks and crowding, that pymoo's survival
+    keeps when every member is judged; and it certifies no more than all of the pending ones."""
+    from pymoo.operators.survival.rank_and_crowding import RankAndCrowding
+
+    from uhex.optimisers.deferred import SettledRankAndCrowding
+
+    rng = np.random.default_rng(seed)
+    n_survive = min(n_survive, n)
+    F = rng.integers(0, 6, size=(n, n_obj)).astype(float)
+    feasible = rng.random(n) < rng.uniform(0.2, 0.95)
+    G = np.where(feasible, 0.0, rng.choice([1e-9, 0.5, 3.0], size=n))[:, None]
+    pending = (feasible | (rng.random(n) < 0.5)) & (rng.random(n) < 0.8)   # some judged already
+    truth = _FrontTruth(G)
+    settled = SettledRankAndCrowding().do(truth, _pymoo_population(F, G, pending), n_survive=n_survive,
+                                          random_state=np.random.default_rng(seed))
+    full = RankAndCrowding().do(truth, _pymoo_population(F, G, np.zeros(n, bool)), n_survive=n_survive,
+                                random_state=np.random.default_rng(seed))
+    for key in ("X", "F", "CV", "rank", "crowding"):
+        a, b = (np.asarray(p.get(key), dtype=float) for p in (settled, full))
+        assert np.array_equal(a, b, equal_nan=True), key
+    assert truth.judged <= int(pending.sum())
+
+
+@pytest.mark.parametrize("algorithm", ["nsga2", "mobbbc"])
+def test_a_deferred_pareto_run_is_the_run_of_full_evaluation(algorithm, monkeypatch):
+    """NSGA-II and MO-BBBC under the certified formulation (experiment 2, 60 × 25): the deferred
+    run and the run certifying every design give the same front, values, evaluations and
+    history, and the deferred one certifies fewer designs."""
+    from uhex.model import load_model
+    from uhex.optimisers import pareto
+    from uhex.problem.multi import MultiObjectiveProblem, formulation_violation
+
+    import uhex.certify
+
+    model = CERTIFIED.apply(load_model())
+    certified = {"n": 0}
+    certify = uhex.certify.certify
+
+    def counted(designs, *args, **kwargs):
+        res = certify(designs, *args, **kwargs)
+        certified["n"] += int(res.sampled_feasible.sum())
+        return res
+    monkeypatch.setattr(uhex.certify, "certify", counted)
+
+    def run():
+        r = pareto.run_pareto(algorithm, "experiment2", "magnitude,stroke,size", model, 2, pop_size=60, n_gen=25,
+                              violation=formulation_violation(CERTIFIED, model), history=True)
+        d = r.to_dict()
+        d.pop("wall_time_s")
+        d["history"] = [h[1:] for h in d["history"]]
+        return d
+
+    deferred, by_deferral = run(), certified["n"]
+    monkeypatch.setattr(MultiObjectiveProblem, "can_defer", property(lambda self: False))
+    certified["n"] = 0
+    assert run() == deferred
+    assert 0 < by_deferral < certified["n"]

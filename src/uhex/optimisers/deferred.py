@@ -37,6 +37,7 @@ fully judged).
 from __future__ import annotations
 
 import numpy as np
+from pymoo.operators.survival.rank_and_crowding import RankAndCrowding
 
 from .population import ArrayPopulation, violation
 
@@ -104,3 +105,64 @@ def _certify(problem, pop, rows, exact_failures: bool = True) -> None:
     H = pop.columns.get("H", np.zeros((len(pop), 0)))[rows]
     pop.columns["CV"][rows] = violation(out["G"], H)
     pop.columns["pending"][rows] = out.get("pending", False)
+
+
+# --- the same for a Pareto survival: NSGA-II's and MO-BBBC's rank and crowding ----------------------
+
+def settle_fronts(problem, pop, n_survive: int) -> int:
+    """Certify pending members of the pymoo population ``pop`` until its best ``n_survive`` by
+    non-dominated rank are certain (NSGA-II's survival, Deb et al. 2002); returns how many.
+
+        repeat:
+            fronts ← the non-dominated fronts of the feasible members ∪ the pending ones, up to
+                     the first at which n_survive are ranked (all, if there are fewer)
+            certify the pending members of those fronts
+        until none of them is pending
+
+    A design's front is set by the designs that dominate it, which sit in earlier fronts; so
+    once no member of those fronts is pending, they are the fronts of full evaluation, member
+    for member and in the same order: a pending design dominates none of their members, and an
+    infeasible one is not ranked.  The crowding distances within a front are those of its
+    members.  So survival is that of full evaluation; the members still pending (CV = +∞) rank
+    behind at least n_survive feasible members, as infeasible ones, whatever their certificates.
+    With fewer than n_survive members feasible or pending, every verdict is read: all are certified.
+    """
+    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
+
+    pending = np.array([ind.data.get("pending", 0.0) > 0 for ind in pop], dtype=bool)
+    if not pending.any():
+        return 0
+    # (read off the individuals: pymoo's Population.get costs ~25 µs a member here)
+    F = np.array([ind.F for ind in pop])
+    feasible = np.array([ind.CV[0] <= 0 for ind in pop]) & ~pending
+    done = 0
+    while pending.any():
+        ranked = np.flatnonzero(feasible | pending)
+        if len(ranked) < n_survive:
+            rows = np.flatnonzero(pending)
+        else:
+            fronts, n = [], 0
+            for front in NonDominatedSorting().do(F[ranked], n_stop_if_ranked=n_survive):
+                fronts.append(front)
+                n += len(front)
+                if n >= n_survive:
+                    break
+            members = ranked[np.concatenate(fronts)]
+            rows = members[pending[members]]
+            if not len(rows):
+                break
+        judged = pop[rows]
+        G = problem.judge(np.array([ind.X for ind in judged]))
+        cv = violation(G, np.zeros((len(rows), 0)))
+        judged.set("G", G, "CV", cv, "pending", np.zeros(len(rows)))
+        pending[rows], feasible[rows] = False, cv[:, 0] <= 0
+        done += len(rows)
+    return done
+
+
+class SettledRankAndCrowding(RankAndCrowding):
+    """pymoo's rank-and-crowding survival, after :func:`settle_fronts` has certified what it reads."""
+
+    def do(self, problem, pop, *args, n_survive=None, **kwargs):
+        settle_fronts(problem, pop, len(pop) if n_survive is None else n_survive)
+        return super().do(problem, pop, *args, n_survive=n_survive, **kwargs)

@@ -52,11 +52,11 @@ import numpy as np
 from pymoo.core.algorithm import Algorithm
 from pymoo.core.population import Population
 from pymoo.operators.sampling.rnd import FloatRandomSampling
-from pymoo.operators.survival.rank_and_crowding import RankAndCrowding
 from pymoo.termination.max_gen import MaximumGenerationTermination
 from pymoo.util.display.multi import MultiObjectiveOutput
 
 from .bbbc import bang
+from .deferred import SettledRankAndCrowding
 
 #: Default bang scale α: the spread α·(ub − lb)/k covers the whole box for the first ten iterations.
 ALPHA = 10.0
@@ -110,7 +110,7 @@ class MOBBBC(Algorithm):
         self.alpha = float(alpha)
         self.gene_prob = gene_prob
         self.sampling = FloatRandomSampling() if sampling is None else sampling
-        self.survival = RankAndCrowding()
+        self.survival = SettledRankAndCrowding()   # certifies what it ranks (.deferred)
         self.termination = MaximumGenerationTermination(self.generations)
         self.params = {"pop_size": self.pop_size, "n_gen": self.generations, "alpha": self.alpha,
                        "gene_prob": self.gene_prob, "centres": self.centres, "extremes": self.extremes}

@@ -26,6 +26,7 @@ from ..errors import UhexError
 from ..model.design import design_dict
 from ..problem.multi import MultiObjectiveProblem
 from ..validate import whole_number
+from .deferred import SettledRankAndCrowding
 
 #: pymoo's defaults for a population and generations when none are given
 POP_SIZE, N_GEN = 100, 100
@@ -35,7 +36,10 @@ HV_REFERENCE = 1.1
 
 def _nsga2(pop_size, n_gen, n_obj):
     from pymoo.algorithms.moo.nsga2 import NSGA2
-    return NSGA2(pop_size=pop_size), {"pop_size": pop_size, "n_gen": n_gen}
+
+    from .deferred import SettledRankAndCrowding
+    # pymoo's own survival, certifying first what it ranks: the same run (.deferred)
+    return NSGA2(pop_size=pop_size, survival=SettledRankAndCrowding()), {"pop_size": pop_size, "n_gen": n_gen}
 
 
 def reference_directions(n_obj: int, pop_size: int) -> np.ndarray:
@@ -269,6 +273,8 @@ def run_pareto(algorithm: str, space, objectives="magnitude,stroke,size", model=
     n_gen = whole_number(n_gen, "number of generations", 1)
     problem = MultiObjectiveProblem(space, objectives, model, settings, violation, backend, population)
     algo, effective = factory(pop_size, n_gen, problem.n_obj)
+    # A survival that certifies what it ranks lets the problem leave certification to it (.deferred).
+    problem.defer = problem.can_defer and isinstance(getattr(algo, "survival", None), SettledRankAndCrowding)
     recorder = FrontHistory() if history else None
     t0 = time.perf_counter()
     res = minimize(problem, algo, ("n_gen", n_gen), seed=seed, verbose=False, copy_algorithm=False,

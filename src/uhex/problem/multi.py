@@ -50,11 +50,19 @@ def sampled_violation(model: ModelConstants, backend: str | None = None) -> Viol
 
 def formulation_violation(formulation, model: ModelConstants) -> Violation:
     """``formulation``'s verdict (:mod:`uhex.problem.formulation`; on its finger population, if it
-    carries one) as the pluggable constraint."""
+    carries one) as the pluggable constraint.  Under a certified formulation it can also defer:
+    ``violation.deferred(designs) -> (violation, feasible, pending)`` certifies nothing yet and
+    leaves the sampled-feasible designs pending (:mod:`uhex.optimisers.deferred`)."""
     def violation(designs):
         verdict = formulation.evaluate(designs, model, per_finger=False)
         return verdict.violation, verdict.feasible
     violation.formulation = formulation.label()
+    if formulation.certified:
+        def deferred(designs):
+            verdict = formulation.evaluate(designs, model, per_finger=False, defer=True)
+            pending = np.zeros(len(verdict.feasible), bool) if verdict.pending is None else verdict.pending
+            return verdict.violation, verdict.feasible, pending
+        violation.deferred = deferred
     return violation
 
 
@@ -66,11 +74,17 @@ class MultiObjectiveProblem(Problem):
     ``population`` (a :class:`~uhex.model.fingers.Population`): ``magnitude`` is the population's
     robust |τ| (the fingers' aggregate, the worst finger's by default; docs/fingers.md), and
     without a ``violation`` feasibility is every finger's sampled check.
+    ``defer=True`` with a ``violation`` that can defer (:func:`formulation_violation` of a
+    certified formulation): the designs that pass the sampled check are left *pending* (the
+    output ``pending``, G = +∞; their objectives are exact already), for a survival that
+    certifies what it reads (:class:`uhex.optimisers.deferred.SettledRankAndCrowding`) through
+    :meth:`judge`.
     """
 
     def __init__(self, space: DesignSpace | str, objectives="magnitude,stroke,size",
                  model: ModelConstants | None = None, settings: ObjectiveSettings | None = None,
-                 violation: Violation | None = None, backend: str | None = None, population=None, **kwargs):
+                 violation: Violation | None = None, backend: str | None = None, population=None,
+                 defer: bool = False, **kwargs):
         from ..model import load_model
 
         self.space = get_space(space)
@@ -82,10 +96,16 @@ class MultiObjectiveProblem(Problem):
         self.violation = violation
         self.backend = backend
         self.population = population
+        self.defer = bool(defer) and self.can_defer
         self.signs = np.array([o.sign for o in self.objectives])
         super().__init__(n_var=self.space.n_var, n_obj=len(self.objectives), n_ieq_constr=1,
                          xl=np.asarray(self.space.lower, dtype=float), xu=np.asarray(self.space.upper, dtype=float),
                          vtype=float, **kwargs)
+
+    @property
+    def can_defer(self) -> bool:
+        """Whether the constraint can leave certification for later (``defer``)."""
+        return hasattr(self.violation, "deferred")
 
     @property
     def formulation(self) -> str:
@@ -96,22 +116,49 @@ class MultiObjectiveProblem(Problem):
 
     def assess(self, designs) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
         """(objective values by name, violation, feasible) of complete designs (N, 9)."""
+        values, cv, feasible, _ = self._assess(designs, defer=False)
+        return values, cv, feasible
+
+    def _assess(self, designs, defer: bool):
+        """:meth:`assess`, and the designs left pending (``defer``: see the class docstring)."""
         values, ev = objective_values(designs, self.objectives, self.model, self.settings, backend=self.backend)
         if self.population is not None:
             values, ev = self._on_population(designs, values, ev)
+        pending = np.zeros(len(designs), bool)
         if self.violation is None:
             cv, feasible = np.asarray(ev.violation, dtype=float), np.asarray(ev.feasible, dtype=bool)
+        elif defer:
+            cv, feasible, pending = self.violation.deferred(designs)
         else:
-            cv, feasible = (np.asarray(a) for a in self.violation(designs))
-            cv, feasible = cv.astype(float), feasible.astype(bool)
-        if self.settings.stroke_limit:
-            stroke = np.nan_to_num(np.asarray(ev.stroke, dtype=float), nan=np.inf)
-            excess = np.maximum(stroke - self.settings.stroke_max_mm, 0.0)
-            excess = np.where(np.isfinite(excess), excess, 1e6)
-            cv = cv + excess
-            feasible = feasible & (excess == 0.0)
-        cv = np.where(np.isnan(cv), np.inf, cv)
-        return values, cv, feasible
+            cv, feasible = self.violation(designs)
+        cv, feasible = self._with_stroke_limit(np.asarray(cv, dtype=float), np.asarray(feasible, dtype=bool), ev)
+        return values, np.where(np.isnan(cv), np.inf, cv), feasible, np.asarray(pending, dtype=bool)
+
+    def _with_stroke_limit(self, cv, feasible, ev):
+        """The optional stroke limit on top of the formulation's verdict."""
+        if not self.settings.stroke_limit:
+            return cv, feasible
+        stroke = np.nan_to_num(np.asarray(ev.stroke, dtype=float), nan=np.inf)
+        excess = np.maximum(stroke - self.settings.stroke_max_mm, 0.0)
+        excess = np.where(np.isfinite(excess), excess, 1e6)
+        return cv + excess, feasible & (excess == 0.0)
+
+    def judge(self, X) -> np.ndarray:
+        """G (N, 1) of searched values X, every design judged: the certification of pending
+        designs (their objectives do not depend on it)."""
+        from ..backend import evaluate
+
+        designs = self.space.full(np.atleast_2d(np.asarray(X, dtype=float)))
+        cv, feasible = (np.asarray(a) for a in self.violation(designs))
+        ev = evaluate(designs, self.model, **({} if self.backend is None else {"backend": self.backend})) \
+            if self.settings.stroke_limit else None
+        cv, feasible = self._with_stroke_limit(cv.astype(float), feasible.astype(bool), ev)
+        return self._constraint(np.where(np.isnan(cv), np.inf, cv), feasible)
+
+    @staticmethod
+    def _constraint(cv, feasible) -> np.ndarray:
+        """G ≤ 0 ⇔ feasible: a formulation may call a design infeasible at zero graded violation."""
+        return np.where(feasible, 0.0, np.maximum(cv, np.finfo(float).tiny))[:, None]
 
     def _on_population(self, designs, values, ev):
         """The population's magnitude (aggregate over fingers) and sampled verdict in place of the model finger's."""
@@ -138,7 +185,8 @@ class MultiObjectiveProblem(Problem):
 
     def _evaluate(self, X, out, *args, **kwargs):
         designs = self.space.full(np.atleast_2d(np.asarray(X, dtype=float)))
-        values, cv, feasible = self.assess(designs)
+        values, cv, feasible, pending = self._assess(designs, defer=self.defer)
         out["F"] = self.F_of(values)
-        # G ≤ 0 ⇔ feasible: a formulation may call a design infeasible at zero graded violation.
-        out["G"] = np.where(feasible, 0.0, np.maximum(cv, np.finfo(float).tiny))[:, None]
+        out["G"] = self._constraint(cv, feasible)
+        if self.defer:
+            out["pending"] = pending
