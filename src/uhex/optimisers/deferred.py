@@ -25,14 +25,18 @@ feasible, so it must be certified whatever the others' certificates; one certifi
 is extra work, never a different result.  Once k members are known feasible, a member that then
 fails certification cannot be among the best k either (it ranks behind every feasible one), so
 its violation is not needed: it stays pending, known infeasible, and the sampled μ check that
-would grade it (``certify(exact_failures=False)``, a few ms per call) is left out.  At the end f* is the k-th best feasible objective,
-and a member still pending cannot be among the best k whatever its certificate: if feasible it
-ranks behind k feasible members with a strictly better objective, if not behind every feasible
-one.  Nor can it improve the best-so-far record (its objective is worse than f*).  So survival,
-the crunch, the record and every later generation are those of full evaluation, bit for bit;
-``tests/test_deferred.py`` holds runs to that.  A design left pending is never certified (the
-GA discards it; BB-BC certifies its last population at the end, so the result's population is
-fully judged).
+would grade it (``certify(exact_failures=False)``, a few ms per call) is left out.  At the end
+f* is the k-th best feasible objective, and a member still pending cannot be among the best k
+whatever its certificate: if feasible it ranks behind k feasible members with a strictly better
+objective, if not behind every feasible one.  Nor can it improve the best-so-far record (its
+objective is worse than f*).  So survival, the crunch, the record and every later generation are
+those of full evaluation, bit for bit; ``tests/test_deferred.py`` holds runs to that.  A design
+left pending is never certified (the GA discards it; BB-BC certifies its last population at the
+end, so the result's population is fully judged).
+
+NSGA-II's and MO-BBBC's rank-and-crowding survival reads the members of its first fronts, so
+:func:`settle_fronts` certifies the pending members of those fronts until none of them is
+pending (:class:`SettledRankAndCrowding`; docs/pareto.md).
 """
 from __future__ import annotations
 
