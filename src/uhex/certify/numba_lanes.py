@@ -29,11 +29,11 @@ import math
 import numpy as np
 from numba import njit, prange, uint64
 
-from .numba_enclosure import (FORM_OPTS, inlining_forms, I_A11, I_A12, I_AH2, I_BK2, I_FG2, I_GH2, I_INV_BK2, I_INV_GF2,
+from .numba_enclosure import (FORM_OPTS, I_A11, I_A12, I_AH2, I_BK2, I_FG2, I_GH2, I_INV_BK2, I_INV_GF2,
                               I_INV_RHO2, I_R, I_RHO2, HALF_RSQRT, NEG_RECIP2, OPTS, RECIP, SQRT, _down,
                               _fmul_by_constant, _judge, _judge_ratio, _psi, _rounded, _unpair, _up, angle, const,
                               cos_sin, fadd,
-                              fapply, ftaylor, flin, fmul, fneg, fquad, frange_hi, frange_lo, fscale, mul)
+                              fapply, ftaylor, flin, fmul, fneg, fquad, frange_hi, frange_lo, fscale, inlining_forms, mul)
 
 #: Cells per batch (8 doubles: one AVX-512 register, two AVX2 ones).
 LANES = 8
@@ -405,9 +405,8 @@ def fill_pose(S, l, cell, dseed):
     _put(S, COSP + 1, l, s)
 
 
-#: The pose inputs' slots (cos1 … sinP, contiguous) and their values per cell: 6 duals of 3 forms.
-POSE_SLOTS = range(COS1, COSP + 2)
-POSE_VALUES = len(POSE_SLOTS) * 3 * 7
+#: The values of a cell's pose inputs (slots cos1 … sinP, contiguous): 6 duals of 3 forms.
+POSE_VALUES = (COSP + 2 - COS1) * 3 * 7
 
 
 @njit(**OPTS)

@@ -36,8 +36,6 @@ HV_REFERENCE = 1.1
 
 def _nsga2(pop_size, n_gen, n_obj):
     from pymoo.algorithms.moo.nsga2 import NSGA2
-
-    from .deferred import SettledRankAndCrowding
     # pymoo's own survival, certifying first what it ranks: the same run (.deferred)
     return NSGA2(pop_size=pop_size, survival=SettledRankAndCrowding()), {"pop_size": pop_size, "n_gen": n_gen}
 
