@@ -113,6 +113,71 @@ def test_violation_is_pluggable():
     assert r.formulation == "short_gh"
 
 
+def _random_designs(space, n, seed):
+    from uhex.problem.spaces import get_space
+
+    s = get_space(space)
+    return s.full(s.lower + (s.upper - s.lower) * np.random.default_rng(seed).random((n, s.n_var)))
+
+
+@pytest.mark.parametrize("formulation", [None, "certified"])
+def test_an_optimisers_evaluation_computes_size_only_for_the_designs_its_verdict_keeps(formulation, monkeypatch):
+    """In the optimiser's evaluation the joints are constructed for the feasible or pending designs
+    only; their F is that of evaluating every design, bit for bit, and the others get the
+    stand-in (their G, the same as ever, says they are infeasible)."""
+    import uhex.problem.objectives as objectives
+    from uhex.problem.formulation import load_formulation
+    from uhex.problem.multi import NAN_OBJECTIVE, formulation_violation
+
+    model = MODEL if formulation is None else load_formulation(formulation).apply(MODEL)
+    violation = None if formulation is None else formulation_violation(load_formulation(formulation), model)
+    problem = MultiObjectiveProblem("experiment2", "magnitude,stroke,size", model, violation=violation,
+                                    defer=violation is not None)
+    designs = np.vstack([_random_designs("experiment2", 400, 5), published_designs()])
+    values, _, _ = problem.assess(designs)
+    every = problem.F_of(values)
+
+    built = []
+    construct = objectives.construct
+    monkeypatch.setattr(objectives, "construct", lambda d, *a, **k: built.append(len(d)) or construct(d, *a, **k))
+    out = problem.evaluate(problem.space.reduce(designs), return_as_dictionary=True)
+    pending = np.asarray(out["pending"], dtype=float).ravel() > 0 if problem.defer else np.zeros(len(designs), bool)
+    kept = (out["G"][:, 0] <= 0) | pending
+    assert 0 < kept.sum() < len(designs) and built == [int(kept.sum())]
+    assert np.array_equal(out["F"][kept], every[kept])
+    assert np.all(out["F"][~kept, 2] == NAN_OBJECTIVE) and np.array_equal(out["F"][:, :2], every[:, :2])
+    if problem.defer:
+        assert pending[-2:].all()  # the published designs: pending, their size exact
+    assert np.all(out["G"][~kept] > 0)
+    rejected = problem.evaluate(problem.space.reduce(designs[~kept]), return_as_dictionary=True)
+    assert built == [int(kept.sum())] and np.all(rejected["F"][:, 2] == NAN_OBJECTIVE)  # none to construct
+
+
+@pytest.mark.parametrize("algorithm, formulation", [("nsga2", "certified"), ("mobbbc", "certified"),
+                                                    ("nsga3", "paper"), ("nsga2", "paper")])
+def test_a_pareto_run_is_the_same_with_every_designs_size_computed(algorithm, formulation, monkeypatch):
+    """Computing ``size`` only for the designs the verdict keeps changes no run: the same front,
+    values, evaluations and history as computing it for every design."""
+    from uhex.problem.formulation import load_formulation
+    from uhex.problem.multi import formulation_violation
+
+    f = load_formulation(formulation)
+    model = f.apply(MODEL)
+
+    def run():
+        r = run_pareto(algorithm, "experiment2", "magnitude,stroke,size", model, 3, pop_size=40, n_gen=15,
+                       violation=formulation_violation(f, model), history=True).to_dict()
+        r.pop("wall_time_s")
+        r["history"] = [h[1:] for h in r["history"]]
+        return r
+
+    kept_only = run()
+    assess = MultiObjectiveProblem._assess
+    monkeypatch.setattr(MultiObjectiveProblem, "_assess",
+                        lambda self, designs, defer, kept_only=False: assess(self, designs, defer))
+    assert run() == kept_only and kept_only["front"]
+
+
 # --- fronts -------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("algorithm", ["nsga2", "nsga3", "mobbbc"])

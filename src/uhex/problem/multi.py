@@ -15,7 +15,9 @@ max(0, stroke − stroke_max_mm) on top of whichever violation is used.
 
 An objective that is undefined (NaN: the design is infeasible) enters F as the finite
 stand-in 0; pymoo's survival ranks infeasible designs by their violation alone, so the
-stand-in never decides anything.
+stand-in never decides anything.  For the same reason an optimiser's evaluation computes
+the objectives that need the joints over the sweep (``size``, the costly one) only for the
+designs its verdict keeps, feasible or pending: F is the stand-in at the others.
 """
 from __future__ import annotations
 
@@ -119,11 +121,18 @@ class MultiObjectiveProblem(Problem):
         values, cv, feasible, _ = self._assess(designs, defer=False)
         return values, cv, feasible
 
-    def _assess(self, designs, defer: bool):
-        """:meth:`assess`, and the designs left pending (``defer``: see the class docstring)."""
-        values, ev = objective_values(designs, self.objectives, self.model, self.settings, backend=self.backend)
+    def _assess(self, designs, defer: bool, kept_only: bool = False):
+        """:meth:`assess`, and the designs left pending (``defer``: see the class docstring).
+
+        ``kept_only`` (an optimiser's evaluation): the objectives that need the joints (``size``)
+        are computed only for the designs the verdict keeps, feasible or pending, and are NaN
+        (F: the stand-in) at the others, whose objectives no survival or selection reads."""
+        from ..backend import evaluate
+
+        ev = evaluate(designs, self.model, **({} if self.backend is None else {"backend": self.backend}))
+        model_finger = ev
         if self.population is not None:
-            values, ev = self._on_population(designs, values, ev)
+            ev, magnitude = self._on_population(designs, ev)
         pending = np.zeros(len(designs), bool)
         if self.violation is None:
             cv, feasible = np.asarray(ev.violation, dtype=float), np.asarray(ev.feasible, dtype=bool)
@@ -132,7 +141,12 @@ class MultiObjectiveProblem(Problem):
         else:
             cv, feasible = self.violation(designs)
         cv, feasible = self._with_stroke_limit(np.asarray(cv, dtype=float), np.asarray(feasible, dtype=bool), ev)
-        return values, np.where(np.isnan(cv), np.inf, cv), feasible, np.asarray(pending, dtype=bool)
+        pending = np.asarray(pending, dtype=bool)
+        values, _ = objective_values(designs, self.objectives, self.model, self.settings, evaluation=model_finger,
+                                     rows=feasible | pending if kept_only else None)
+        if self.population is not None and "magnitude" in values:
+            values = {**values, "magnitude": magnitude}
+        return values, np.where(np.isnan(cv), np.inf, cv), feasible, pending
 
     def _with_stroke_limit(self, cv, feasible, ev):
         """The optional stroke limit on top of the formulation's verdict."""
@@ -160,8 +174,9 @@ class MultiObjectiveProblem(Problem):
         """G ≤ 0 ⇔ feasible: a formulation may call a design infeasible at zero graded violation."""
         return np.where(feasible, 0.0, np.maximum(cv, np.finfo(float).tiny))[:, None]
 
-    def _on_population(self, designs, values, ev):
-        """The population's magnitude (aggregate over fingers) and sampled verdict in place of the model finger's."""
+    def _on_population(self, designs, ev):
+        """The evaluation with the population's sampled verdict in place of the model finger's,
+        and the population's magnitude (the aggregate over fingers)."""
         from dataclasses import replace
 
         from ..backend import evaluate_fingers
@@ -170,9 +185,8 @@ class MultiObjectiveProblem(Problem):
         every = evaluate_fingers(designs, pop.Lp, pop.Lm, self.model,
                                  **({} if self.backend is None else {"backend": self.backend}))
         feasible, violation, magnitude = pop.combine(every.feasible, every.violation, every.magnitude)
-        if "magnitude" in values:
-            values = {**values, "magnitude": np.asarray(magnitude, dtype=float)}
-        return values, replace(ev, feasible=np.asarray(feasible, bool), violation=np.asarray(violation, float))
+        return (replace(ev, feasible=np.asarray(feasible, bool), violation=np.asarray(violation, float)),
+                np.asarray(magnitude, dtype=float))
 
     def F_of(self, values: dict[str, np.ndarray]) -> np.ndarray:
         """pymoo's F (N, n_obj) from objective values."""
@@ -185,7 +199,7 @@ class MultiObjectiveProblem(Problem):
 
     def _evaluate(self, X, out, *args, **kwargs):
         designs = self.space.full(np.atleast_2d(np.asarray(X, dtype=float)))
-        values, cv, feasible, pending = self._assess(designs, defer=self.defer)
+        values, cv, feasible, pending = self._assess(designs, defer=self.defer, kept_only=True)
         out["F"] = self.F_of(values)
         out["G"] = self._constraint(cv, feasible)
         if self.defer:

@@ -173,10 +173,11 @@ def parse_objectives(text) -> tuple[Objective, ...]:
 
 
 def sweep_of(designs, model: ModelConstants, settings: ObjectiveSettings, *, joints: bool,
-             backend: str | None = None) -> Sweep:
-    """Evaluate (N, 9) designs once, and construct their joints if ``joints``."""
+             backend: str | None = None, evaluation: Evaluation | None = None) -> Sweep:
+    """Evaluate (N, 9) designs once (or take their ``evaluation``), and construct their joints if ``joints``."""
     designs = np.atleast_2d(np.asarray(designs, dtype=float))
-    ev = evaluate(designs, model) if backend is None else evaluate(designs, model, backend=backend)
+    ev = evaluation if evaluation is not None else \
+        evaluate(designs, model) if backend is None else evaluate(designs, model, backend=backend)
     pts = finger = None
     if joints:
         link = construct(designs, sweep_poses(model), model, derivatives=False)  # positions only
@@ -188,10 +189,24 @@ def sweep_of(designs, model: ModelConstants, settings: ObjectiveSettings, *, joi
 
 
 def objective_values(designs, objectives, model: ModelConstants, settings: ObjectiveSettings, *,
-                     backend: str | None = None) -> tuple[dict[str, np.ndarray], Evaluation]:
-    """Each objective's value (its own direction and unit, NaN where undefined) and the evaluation."""
-    s = sweep_of(designs, model, settings, joints=any(o.needs_joints for o in objectives), backend=backend)
-    return {o.name: o.compute(s) for o in objectives}, s.evaluation
+                     backend: str | None = None, evaluation: Evaluation | None = None,
+                     rows=None) -> tuple[dict[str, np.ndarray], Evaluation]:
+    """Each objective's value (its own direction and unit, NaN where undefined) and the evaluation
+    (``evaluation``: the designs' own, already made).  ``rows`` (bool (N,)): compute the
+    objectives that need the joints (``size``) for these designs only, NaN at the others (each
+    design's value is its own, whichever designs are computed with it)."""
+    s = sweep_of(designs, model, settings, joints=False, backend=backend, evaluation=evaluation)
+    values = {o.name: o.compute(s) for o in objectives if not o.needs_joints}
+    jointed = [o for o in objectives if o.needs_joints]
+    if jointed:
+        rows = np.ones(len(s.designs), bool) if rows is None else np.asarray(rows, dtype=bool)
+        some = sweep_of(s.designs[rows], model, settings, joints=True, evaluation=s.evaluation.take(rows)) \
+            if rows.any() else None
+        for o in jointed:
+            values[o.name] = np.full(len(s.designs), np.nan)
+            if some is not None:
+                values[o.name][rows] = o.compute(some)
+    return {o.name: values[o.name] for o in objectives}, s.evaluation
 
 
 def markdown_table() -> str:

@@ -66,13 +66,14 @@ def convergence_time(history, ideal, nadir) -> float | None:
 
 def compare(algorithms=("nsga2", "mobbbc"), seeds=range(20), space="experiment2",
             objectives="magnitude,stroke,size", model=None, *, pop_size: int = 100, n_gen: int = 100,
-            progress=None) -> ParetoStudy:
-    """Run every algorithm once per seed and compare them (see the module docstring)."""
+            progress=None, violation=None) -> ParetoStudy:
+    """Run every algorithm once per seed and compare them (see the module docstring);
+    ``violation``: the constraint formulation (:func:`~uhex.optimisers.pareto.run_pareto`)."""
     runs: dict[str, list[ParetoResult]] = {a: [] for a in algorithms}
     for a in algorithms:
         for seed in seeds:
             runs[a].append(run_pareto(a, space, objectives, model, seed, pop_size=pop_size, n_gen=n_gen,
-                                      history=True))
+                                      history=True, violation=violation))
             if progress is not None:
                 progress(a, seed)
     return compare_runs(runs)
