@@ -144,15 +144,17 @@ def test_a_second_process_waits_for_the_compile_lock(tmp_path):
 
 def test_the_study_pool_compiles_the_certified_kernels_first(monkeypatch):
     """With certified runs to do, the pool's first task compiles the certified kernels (one worker,
-    while the others run the paper's runs); with paper runs only, nothing is compiled ahead."""
+    while the others run the paper's runs, queued first); with paper runs only, nothing is compiled ahead."""
     from types import SimpleNamespace
 
     from uhex.study import reproduce
 
-    submitted = []
+    submitted, queued = [], []
     pool = SimpleNamespace(submit=lambda fn, *args: submitted.append(fn))
     monkeypatch.setattr(reproduce, "study_pool", lambda workers: pool)
-    monkeypatch.setattr(reproduce, "run_on", lambda executor, jobs, *rest: submitted.append(len(jobs)))
+    monkeypatch.setattr(reproduce, "run_on", lambda executor, jobs, *rest: submitted.append(len(jobs))
+                        or queued.extend(jobs))
+    monkeypatch.setattr(reproduce, "_run_job", lambda session, run: run)
     session = SimpleNamespace(workers=2, model=None, progress=reproduce.StudyProgress())
     paper = SimpleNamespace(algorithm="ga", formulation="paper", experiment="experiment1")
     certified = SimpleNamespace(algorithm="bbbc", formulation="certified", experiment="experiment1-certified")
@@ -161,3 +163,9 @@ def test_the_study_pool_compiles_the_certified_kernels_first(monkeypatch):
     submitted.clear()
     reproduce._run_pool(session, [paper, certified], [])
     assert submitted == [reproduce._warm_up_certified, 2]
+    # the paper's runs queue before every certified one, each kind in the study's order
+    paper2 = SimpleNamespace(algorithm="bbbc", formulation="paper", experiment="experiment2")
+    certified2 = SimpleNamespace(algorithm="ga", formulation="certified", experiment="experiment2-certified")
+    queued.clear()
+    reproduce._run_pool(session, [paper, certified, paper2, certified2], [])
+    assert queued == [paper, paper2, certified, certified2]
