@@ -56,6 +56,31 @@ def test_kernel_and_reference_agree_on_the_population():
     np.testing.assert_allclose(a.violation, b.violation, rtol=1e-9, atol=1e-9)
 
 
+def test_the_kernel_evaluates_each_distinct_proximal_length_once(monkeypatch):
+    """Without clearance the kernel sees a finger through Lp alone: on the default population
+    (7 fingers, 5 distinct Lp) it runs the 5, and every finger's rows are, bit for bit, those of
+    running the kernel on all 7 Lp."""
+    if "numba" not in available_backends():
+        pytest.skip("numba not available")
+    from uhex import backend
+    from uhex.kernel import numba_kernel
+
+    model, pop, x = load_model(), load_population(), designs(200)
+    assert len(np.unique(pop.Lp)) < len(pop) and not model.clearance.as_constraint
+    every = backend.kernel_evaluation(numba_kernel.run_fingers(x, backend.sweep_poses(model), model, pop.Lp))
+    every = every.per_finger(len(pop))
+    ran = []
+    run_fingers = numba_kernel.run_fingers
+    monkeypatch.setattr(numba_kernel, "run_fingers", lambda d, p, m, lp: ran.append(list(lp)) or run_fingers(d, p, m, lp))
+    ev = evaluate_fingers(x, pop.Lp, pop.Lm, model, backend="numba")
+    assert ran == [sorted(set(pop.Lp.tolist()))]
+    for name, value in vars(every).items():
+        if isinstance(value, np.ndarray):
+            assert np.array_equal(getattr(ev, name), value, equal_nan=value.dtype.kind == "f"), name
+    for name, value in every.violation_parts.items():
+        assert np.array_equal(ev.violation_parts[name], value, equal_nan=True), name
+
+
 def test_population_verdict_is_every_finger_and_the_worst_magnitude():
     model, pop, x = load_model(), load_population(), designs()
     v = load_formulation("paper").with_population(pop).evaluate(x, model)

@@ -162,8 +162,9 @@ def evaluate_fingers(designs, Lp, Lm, model: ModelConstants | None = None, backe
     :class:`Evaluation` whose arrays are (N, F, …); ``.finger(f)`` is finger f's, equal to
     :func:`evaluate` with a model holding that finger's lengths (the kernel: bit for bit).
 
-    One call for all pairs (the fingers loop inside the kernel, or broadcast in numpy); a
-    population with its robust verdict is :mod:`uhex.model.fingers` (through the formulation).
+    One call for all pairs (the fingers loop inside the kernel, or broadcast in numpy; the
+    kernel evaluates each distinct Lp once); a population with its robust verdict is
+    :mod:`uhex.model.fingers` (through the formulation).
     """
     name = resolve_backend(backend)
     if model is None:
@@ -174,4 +175,8 @@ def evaluate_fingers(designs, Lp, Lm, model: ModelConstants | None = None, backe
     if name == "numpy" or with_clearance:
         return evaluate_numpy_fingers(designs, Lp, Lm, model, with_clearance=with_clearance)
     k = _load_kernel()
-    return kernel_evaluation(k.run_fingers(as_designs(designs), sweep_poses(model), model, Lp)).per_finger(len(Lp))
+    # The kernel sees a finger through Lp alone (no clearance): fingers of equal Lp share their rows.
+    distinct, of = np.unique(Lp, return_inverse=True)
+    ev = kernel_evaluation(k.run_fingers(as_designs(designs), sweep_poses(model), model, distinct))
+    ev = ev.per_finger(len(distinct))
+    return ev if len(distinct) == len(Lp) and np.array_equal(distinct, Lp) else ev.fingers(of)
