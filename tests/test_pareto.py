@@ -58,6 +58,25 @@ def test_size_is_the_largest_joint_standoff_over_the_sweep():
     assert values["size"][0] == pytest.approx(worst)
 
 
+def test_the_compiled_size_loop_gives_the_numpy_paths_bits(monkeypatch):
+    """``size`` through the compiled loop and through numpy (:func:`standoff`, ``nanmax``): the
+    same bits on random designs of both spaces (many with poses that do not close, some with
+    none that close) and on the published ones."""
+    from uhex import backend
+    import uhex.problem.objectives as objectives
+
+    if backend.compiled_standoff() is None:
+        pytest.skip("numba not available")
+    designs = np.vstack([_random_designs("experiment2", 1500, 11), _random_designs("experiment1", 1500, 12),
+                         published_designs()])
+    s = objectives.sweep_of(designs, MODEL, ObjectiveSettings(), joints=True)
+    compiled = objectives._size(s)
+    monkeypatch.setattr(objectives, "compiled_standoff", lambda: None)
+    reference = objectives._size(s)
+    assert np.isnan(reference).any() and np.isfinite(reference).sum() > 1000
+    assert np.array_equal(compiled, reference, equal_nan=True)
+
+
 @pytest.mark.parametrize("text, message", [("magnitude", "at least two"), ("magnitude,foo", "unknown objective"),
                                            ("stroke,stroke", "twice"), (",", "comma-separated")])
 def test_bad_objective_lists(text, message):

@@ -90,7 +90,8 @@ def get_threads() -> int:
 
 
 def warm_up(model: ModelConstants | None = None) -> float:
-    """Compile (or load from numba's cache) the kernel now; seconds it took, 0 without numba.
+    """Compile (or load from numba's cache) the kernel (and the ``size`` objective's loop) now;
+    seconds it took, 0 without numba.
 
     Not needed for correctness: the first kernel call does it anyway.  Call it before
     timing, or in each worker process before the first batch.
@@ -103,7 +104,20 @@ def warm_up(model: ModelConstants | None = None) -> float:
 
     t0 = time.perf_counter()
     evaluate_kernel(published_designs(), model or load_model())
+    standoff = compiled_standoff()     # and the size objective's loop
+    if standoff is not None:
+        standoff(np.zeros((1, 1, 1, 2)), *np.zeros((3, 1, 1, 2)))
     return time.perf_counter() - t0
+
+
+def compiled_standoff():
+    """The compiled ``size`` loop (:func:`uhex.kernel.numba_standoff.worst_standoff`, the numpy
+    path's bits) where the numba backend is in force, else None (the numpy path)."""
+    if resolve_backend() != "numba":
+        return None
+    from .kernel.numba_standoff import worst_standoff
+
+    return worst_standoff
 
 
 def evaluate_kernel(designs, model: ModelConstants) -> Evaluation:

@@ -25,7 +25,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..backend import evaluate
+from ..backend import compiled_standoff, evaluate
 from ..errors import UhexError
 from ..model.clearance import _point_segment_distance
 from ..model.constants import ModelConstants
@@ -111,6 +111,9 @@ def _stroke(s: Sweep) -> np.ndarray:
 
 def _size(s: Sweep) -> np.ndarray:
     joints = np.stack(list(s.joints.values()), axis=2)                           # (N, P, joints, 2)
+    compiled = compiled_standoff()   # the same bits, compiled (where the numba backend runs)
+    if compiled is not None:
+        return compiled(joints, s.finger["M"], s.finger["P"], s.finger["T"])
     d = standoff(joints, {k: v[:, :, None, :] for k, v in s.finger.items()})     # (N, P, joints)
     with np.errstate(invalid="ignore"):
         worst = np.nanmax(d.reshape(len(d), -1), axis=1, initial=-np.inf)

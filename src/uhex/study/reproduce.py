@@ -355,11 +355,10 @@ def _remove_if_empty(folder: Path) -> None:
 
 
 def _run_pool(s: _Session, todo: list[PlannedRun], unit_jobs: list[Job]) -> None:
-    """EC runs, the paper formulation's first, then the study sections' units, in a process pool
-    of spawned workers (each with the default runner, its kernels on its share of the cores);
-    brute force runs afterwards in this process, with ``s.workers`` processes of its own."""
-    # The paper's runs first (a stable sort): they need only the sampled kernel, so they keep the
-    # other workers busy while one compiles the certified kernels.
+    """EC runs, the paper formulation's first (they keep the other workers busy while one compiles
+    the certified kernels), then the study sections' units, in a process pool of spawned workers
+    (each with the default runner, its kernels on its share of the cores); brute force runs
+    afterwards in this process, with ``s.workers`` processes of its own."""
     ec = sorted((r for r in todo if r.algorithm != "bruteforce"), key=lambda r: _is_certified(r.formulation))
     bf = [r for r in todo if r.algorithm == "bruteforce"]
     s.progress.message(f"  {len(ec)} evolutionary runs and {len(unit_jobs)} section runs on {s.workers} worker processes")
@@ -367,8 +366,7 @@ def _run_pool(s: _Session, todo: list[PlannedRun], unit_jobs: list[Job]) -> None
     if any(_is_certified(r.formulation) for r in ec) or any(_is_certified(j.args[1].definition["formulation"])
                                                             for j in unit_jobs):
         # First in the queue: one worker compiles the certified kernels while the others run the
-        # paper's runs; the others load them when their first certified run comes.  The sections'
-        # units come last, as the study plans them.
+        # paper's runs; the others load them when their first certified run comes.
         pool.submit(_warm_up_certified, s.model)
     run_on(pool, [_run_job(s, r) for r in ec] + unit_jobs, PoolWatch(s.workers), s.progress.cluster, POLL_S)
     if bf:
