@@ -371,9 +371,42 @@ def test_the_compiled_bisection_is_the_loop_of_rounds_field_by_field(monkeypatch
         assert (np.array_equal(got, v, equal_nan=True) if v.dtype != object else (got == v).all()), k
     tried = compiled.sampled_feasible
     assert compiled.certified.any() and (tried & ~compiled.certified).any()
-    assert compiled.cells[tried].min() > 0
+    # every design tried is enclosed, but those whose μ fails at a corner of the sweep
+    skipped = tried & (compiled.cells == 0)
+    assert compiled.cells[tried & ~skipped].min() > 0 and not compiled.certified[skipped].any()
+    assert all(f.startswith("transmission_") for f in compiled.failing[skipped]) and compiled.proven[skipped].all()
     reversals = compiled.proven & np.isnan(compiled.pose[:, 0]) & ~np.isnan(compiled.cell[:, 0])
     assert reversals.any() or options.ratio_on == "direction"  # the dead-point designs, on the model's finger
+
+
+@pytest.mark.parametrize("mode", ["grid", "path"])
+@pytest.mark.parametrize("exact_failures", [True, False])
+def test_designs_failing_the_transmission_at_a_corner_are_not_enclosed(monkeypatch, mode, exact_failures):
+    """A design whose μ falls below μ_min at a corner of the sweep is not enclosed (0 cells), and
+    the result is field by field the one of enclosing every design (cells aside): the same
+    verdicts, and with ``exact_failures`` the same violation, failing constraint and pose."""
+    from uhex.certify import check
+
+    model = MODEL.replace(sweep_mode=mode)
+    options = load_formulation("certified").options()
+    designs = np.vstack([_sampled_feasible(150, 21), published_designs(), DEAD_POINT_DESIGNS])
+    quick = certify(designs, model, options, exact_failures=exact_failures)
+    corners = np.degrees(check._corners(model))
+    assert len(corners) == (4 if mode == "grid" else 2)
+    monkeypatch.setattr(check, "_corners", lambda model: np.zeros((0, 2)))
+    full = certify(designs, model, options, exact_failures=exact_failures)
+    skipped = quick.sampled_feasible & (quick.cells == 0)
+    assert skipped.sum() >= 10 and (full.cells[skipped] > 0).all() and not full.certified[skipped].any()
+    assert np.array_equal(quick.certified, full.certified) and quick.certified.sum() >= 10
+    mu = transmission_angles(designs[skipped], np.radians(corners), model)
+    assert np.all(np.any([(mu[x] < options.mu_min_deg).any(axis=1) for x in options.mu_angles], axis=0))
+    fields = [k for k in vars(full) if k != "cells"] if exact_failures else ["certified", "sampled_feasible",
+                                                                             "sampled_violation", "magnitude"]
+    for k in fields:
+        a, b = getattr(quick, k), getattr(full, k)
+        assert (np.array_equal(a, b, equal_nan=True) if a.dtype != object else (a == b).all()), k
+    enclosed = ~skipped
+    assert np.array_equal(quick.cells[enclosed], full.cells[enclosed])
 
 
 def test_the_product_by_a_constant_dual_is_the_general_product_bit_for_bit():

@@ -10,7 +10,8 @@ the torque ratio with opposite signs of τ_PIP prove a failure between them (the
 reversal of docs/certified.md).  A design is *certified* when every cell of a cover holds
 every constraint.  Under a transmission constraint, a design the cells do not certify whose
 μ falls below μ_min at a sampled pose fails there (a certified design cannot: the cells
-cover the sampled poses).
+cover the sampled poses); one whose μ falls below μ_min at a corner of the sweep is not
+enclosed at all (the cells could not certify it, and its verdict is that sampled pose's).
 
 The graded violation is 0 exactly when certified; for a sampled-feasible design that is not
 certified it is the sum, over the failing and undecided cells of the round in which it
@@ -163,12 +164,17 @@ def certify(designs, model: ModelConstants | None = None, options: Options = Opt
             res.pose[i] = poses_deg[ev.first_failure[i]]
     todo = np.flatnonzero(ev.feasible)
     Lp = row_lengths(None if lengths is None else lengths[0], model, n)
+    enclosed = todo
+    if options.mu_min_deg > 0:
+        # Where μ falls below μ_min at a corner of the sweep (the mechanism's dead points lie at
+        # the open and closed poses), no cover can certify the design: it is not enclosed.
+        enclosed = todo[~_sampled_transmission(designs, todo, model, options, res, lengths, _corners(model))]
     if resolve_backend() == "numba":
-        _bisect_compiled(designs, Lp, todo, model, options, res, min_cell_deg, initial_cell_deg, max_cells,
+        _bisect_compiled(designs, Lp, enclosed, model, options, res, min_cell_deg, initial_cell_deg, max_cells,
                          sign_reversal=sign_reversal)
     else:
-        status = cell_judge(designs, Lp, model, options, rows=todo)
-        _bisect(todo, model, res, status, min_cell_deg, initial_cell_deg, max_cells, sign_reversal=sign_reversal)
+        status = cell_judge(designs, Lp, model, options, rows=enclosed)
+        _bisect(enclosed, model, res, status, min_cell_deg, initial_cell_deg, max_cells, sign_reversal=sign_reversal)
     if options.mu_min_deg > 0 and exact_failures:
         # A certified design has μ ≥ μ_min at every pose, the sampled ones included, so only
         # the others can fail the sampled μ; where one does, that sampled pose is its verdict.
@@ -217,16 +223,26 @@ def _bisect_compiled(designs, Lp, todo, model, options, res, min_cell_deg, initi
     res.pose[todo[proven]] = pose[proven]
 
 
-def _sampled_transmission(designs, todo, model, options: Options, res, lengths=None):
-    """Designs ``todo`` whose sampled μ falls below μ_min fail there (proven; no failing cell)."""
+def _corners(model: ModelConstants) -> np.ndarray:
+    """The sweep's poses at both ends of both joints' ranges (its four corners in grid mode, its
+    two ends in path mode), radians (K, 2)."""
+    poses = sweep_poses(model)
+    ends = [np.isin(poses[:, j], (poses[:, j].min(), poses[:, j].max())) for j in (0, 1)]
+    return poses[ends[0] & ends[1]]
+
+
+def _sampled_transmission(designs, todo, model, options: Options, res, lengths=None, poses=None) -> np.ndarray:
+    """Designs ``todo`` whose μ falls below μ_min at a pose of ``poses`` (default: the sweep) fail
+    there (proven; no failing cell); returns which of ``todo`` do.  The angles at a pose are the
+    same bits whichever other poses are sampled with it (the construction is elementwise)."""
     from .transmission import transmission_angles
 
+    keep = np.ones(len(todo), bool)
     if not len(todo):
-        return
-    poses = sweep_poses(model)
+        return ~keep
+    poses = sweep_poses(model) if poses is None else poses
     mu = transmission_angles(designs[todo], poses, model, None if lengths is None else (lengths[0][todo], lengths[1][todo]))
     mu_min_deg = options.mu_min_deg
-    keep = np.ones(len(todo), bool)
     for x in options.mu_angles:
         low = mu[x] < mu_min_deg
         for j in np.flatnonzero(low.any(axis=1) & keep):
@@ -237,6 +253,7 @@ def _sampled_transmission(designs, todo, model, options: Options, res, lengths=N
             res.violation[i] = max(MIN_VIOLATION, float(np.sum(np.maximum(mu_min_deg - mu[x][j], 0.0))) / 90.0)
             res.cell[i] = np.nan
             keep[j] = False
+    return ~keep
 
 
 def _take(owner, cells, per_round):
