@@ -193,4 +193,4 @@ def evaluate_fingers(designs, Lp, Lm, model: ModelConstants | None = None, backe
     distinct, of = np.unique(Lp, return_inverse=True)
     ev = kernel_evaluation(k.run_fingers(as_designs(designs), sweep_poses(model), model, distinct))
     ev = ev.per_finger(len(distinct))
-    return ev if len(distinct) == len(Lp) and np.array_equal(distinct, Lp) else ev.fingers(of)
+    return ev if np.array_equal(distinct, Lp) else ev.fingers(of)

@@ -127,10 +127,7 @@ class MultiObjectiveProblem(Problem):
         ``kept_only`` (an optimiser's evaluation): the objectives that need the joints (``size``)
         are computed only for the designs the verdict keeps, feasible or pending, and are NaN
         (F: the stand-in) at the others, whose objectives no survival or selection reads."""
-        from ..backend import evaluate
-
-        ev = evaluate(designs, self.model, **({} if self.backend is None else {"backend": self.backend}))
-        model_finger = ev
+        ev = model_finger = self._sampled(designs)
         if self.population is not None:
             ev, magnitude = self._on_population(designs, ev)
         pending = np.zeros(len(designs), bool)
@@ -160,14 +157,22 @@ class MultiObjectiveProblem(Problem):
     def judge(self, X) -> np.ndarray:
         """G (N, 1) of searched values X, every design judged: the certification of pending
         designs (their objectives do not depend on it)."""
-        from ..backend import evaluate
-
         designs = self.space.full(np.atleast_2d(np.asarray(X, dtype=float)))
         cv, feasible = (np.asarray(a) for a in self.violation(designs))
-        ev = evaluate(designs, self.model, **({} if self.backend is None else {"backend": self.backend})) \
-            if self.settings.stroke_limit else None
+        ev = self._sampled(designs) if self.settings.stroke_limit else None
         cv, feasible = self._with_stroke_limit(cv.astype(float), feasible.astype(bool), ev)
         return self._constraint(np.where(np.isnan(cv), np.inf, cv), feasible)
+
+    @property
+    def _on_backend(self) -> dict:
+        """The keyword that runs an evaluation on this problem's backend (none: the default's)."""
+        return {} if self.backend is None else {"backend": self.backend}
+
+    def _sampled(self, designs):
+        """The sampled evaluation of designs (N, 9) on the model's finger."""
+        from ..backend import evaluate
+
+        return evaluate(designs, self.model, **self._on_backend)
 
     @staticmethod
     def _constraint(cv, feasible) -> np.ndarray:
@@ -182,8 +187,7 @@ class MultiObjectiveProblem(Problem):
         from ..backend import evaluate_fingers
 
         pop = self.population
-        every = evaluate_fingers(designs, pop.Lp, pop.Lm, self.model,
-                                 **({} if self.backend is None else {"backend": self.backend}))
+        every = evaluate_fingers(designs, pop.Lp, pop.Lm, self.model, **self._on_backend)
         feasible, violation, magnitude = pop.combine(every.feasible, every.violation, every.magnitude)
         return (replace(ev, feasible=np.asarray(feasible, bool), violation=np.asarray(violation, float)),
                 np.asarray(magnitude, dtype=float))
