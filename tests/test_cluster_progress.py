@@ -66,8 +66,7 @@ def test_worker_processes_report_their_runs(tmp_path):
     study = study_from_dict(tomllib.loads(PAPER_SIZED), runs=2)
     seen = Recorder()
     out = reproduce(study, out_dir=tmp_path, workers=2, report=False, progress=seen)
-    runs = out.ran - 1  # the brute force runs in this process, not on the pool
-    _check_counts(seen.states, runs)
+    _check_counts(seen.states, out.ran)   # the brute-force run too: a task of the pool
     assert {(s.workers, s.threads) for s in seen.states} == {(2, 2)}
     assert any(s.running == 2 for s in seen.states) and not any(s.lost_workers for s in seen.states)
 

@@ -125,6 +125,50 @@ def test_bit_identical_with_1_and_2_threads(model, designs):
         assert np.array_equal(one.violation_parts[part], two.violation_parts[part]), part
 
 
+def _libm_trigonometry() -> bool:
+    """Whether numpy's float64 sin, cos and arctan2 are the C library's here (as numba's are)."""
+    import math
+
+    x = np.random.default_rng(1).uniform(-7.0, 7.0, 4001)
+    y = np.random.default_rng(2).uniform(-7.0, 7.0, 4001)
+    return (np.array_equal(np.sin(x), [math.sin(v) for v in x]) and np.array_equal(np.cos(x), [math.cos(v) for v in x])
+            and np.array_equal(np.arctan2(y, x), [math.atan2(a, b) for a, b in zip(y, x)]))
+
+
+@needs_numba
+@pytest.mark.parametrize("lengths", [False, True])
+def test_compiled_linkage_points_are_the_numpy_constructions(model, designs, lengths, monkeypatch):
+    """Every point and the closure flag of the compiled construction against
+    :func:`uhex.model.linkage.construct` (positions only), at the sweep's poses and at random ones
+    beyond it (many that do not close), on the model's finger or per-design phalanx lengths: the
+    same bits where numpy's trigonometry is the C library's, within 1e-12 everywhere."""
+    from uhex.model.linkage import construct
+    from uhex.model.sweep import sweep_poses
+
+    rng = np.random.default_rng(7)
+    poses = np.vstack([sweep_poses(model), rng.uniform(-0.6, 2.2, (25, 2))])
+    per_design = (rng.uniform(30.0, 60.0, len(designs)), rng.uniform(18.0, 40.0, len(designs))) if lengths else None
+    monkeypatch.setenv(backend.ENV_VAR, "numba")
+    points, closed = backend.linkage_points(designs, poses, model, per_design)
+    link = construct(designs, poses, model, lengths=per_design, derivatives=False)
+    assert np.array_equal(closed, link.closed) and 0.3 < closed.mean() < 0.95
+    assert points.keys() == link.points.keys()
+    exact = _libm_trigonometry()
+    for name, ref in link.points.items():
+        ref = ref.value()
+        assert points[name].shape == ref.shape
+        assert np.allclose(points[name], ref, rtol=1e-12, atol=1e-12, equal_nan=True), name
+        if exact:
+            assert np.array_equal(points[name], ref, equal_nan=True), name
+    empty, none_closed = backend.linkage_points(np.empty((0, 9)), poses, model)
+    assert none_closed.shape == (0, len(poses)) and empty["A"].shape == (0, len(poses), 2)
+    monkeypatch.setenv(backend.ENV_VAR, "numpy")   # the numpy path of the same entry point: construct's own
+    ref_points, ref_closed = backend.linkage_points(designs[:50], poses, model, per_design and
+                                                    tuple(x[:50] for x in per_design))
+    assert np.array_equal(ref_closed, link.closed[:50])
+    assert all(np.array_equal(ref_points[k], v.value()[:50], equal_nan=True) for k, v in link.points.items())
+
+
 @needs_numba
 def test_backend_selection(model, monkeypatch):
     assert backend.available_backends() == ("numpy", "numba")

@@ -157,8 +157,8 @@ def test_an_optimisers_evaluation_computes_size_only_for_the_designs_its_verdict
     every = problem.F_of(values)
 
     built = []
-    construct = objectives.construct
-    monkeypatch.setattr(objectives, "construct", lambda d, *a, **k: built.append(len(d)) or construct(d, *a, **k))
+    points = objectives.linkage_points
+    monkeypatch.setattr(objectives, "linkage_points", lambda d, *a, **k: built.append(len(d)) or points(d, *a, **k))
     out = problem.evaluate(problem.space.reduce(designs), return_as_dictionary=True)
     pending = np.asarray(out["pending"], dtype=float).ravel() > 0 if problem.defer else np.zeros(len(designs), bool)
     kept = (out["G"][:, 0] <= 0) | pending

@@ -142,7 +142,7 @@ def test_a_second_process_waits_for_the_compile_lock(tmp_path):
     assert child.exitcode == 0 and mark.read_text() == "taken"
 
 
-def test_the_study_pool_compiles_the_certified_kernels_first(monkeypatch):
+def test_the_study_pool_compiles_the_certified_kernels_first(monkeypatch, tmp_path):
     """With certified runs to do, the pool's first task compiles the certified kernels (one worker,
     while the others run the paper's runs, queued first); with paper runs only, nothing is compiled ahead."""
     from types import SimpleNamespace
@@ -154,8 +154,9 @@ def test_the_study_pool_compiles_the_certified_kernels_first(monkeypatch):
     monkeypatch.setattr(reproduce, "study_pool", lambda workers: pool)
     monkeypatch.setattr(reproduce, "run_on", lambda executor, jobs, *rest: submitted.append(len(jobs))
                         or queued.extend(jobs))
-    monkeypatch.setattr(reproduce, "_run_job", lambda session, run: run)
-    session = SimpleNamespace(workers=2, model=None, progress=reproduce.StudyProgress())
+    monkeypatch.setattr(reproduce, "_run_job", lambda session, run, checkpoint=False: run)
+    monkeypatch.setattr(reproduce, "_run_serial", lambda session, runs: submitted.append(("after", runs)))
+    session = SimpleNamespace(workers=2, model=None, progress=reproduce.StudyProgress(), out_dir=tmp_path)
     paper = SimpleNamespace(algorithm="ga", formulation="paper", experiment="experiment1")
     certified = SimpleNamespace(algorithm="bbbc", formulation="certified", experiment="experiment1-certified")
     reproduce._run_pool(session, [paper, paper], [])
@@ -169,3 +170,15 @@ def test_the_study_pool_compiles_the_certified_kernels_first(monkeypatch):
     queued.clear()
     reproduce._run_pool(session, [paper, certified, paper2, certified2], [])
     assert queued == [paper, paper2, certified, certified2]
+    # brute force over a grid of up to POOL_GRID_MAX designs is a task like the others; a larger
+    # one runs afterwards on every worker
+    from uhex.problem.spaces import get_space
+
+    def grid(formulation, step):
+        return SimpleNamespace(algorithm="bruteforce", formulation=formulation, experiment="experiment1",
+                               space=get_space("experiment1"), settings={"step": step})
+    small, small_certified, large = grid("paper", 4.0), grid("certified", 4.0), grid("paper", 1.0)
+    queued.clear(), submitted.clear()
+    reproduce._run_pool(session, [small_certified, paper, large, small, certified], [])
+    assert queued == [paper, small, small_certified, certified]
+    assert submitted == [reproduce._warm_up_certified, 4, ("after", [large])]

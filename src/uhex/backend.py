@@ -90,7 +90,8 @@ def get_threads() -> int:
 
 
 def warm_up(model: ModelConstants | None = None) -> float:
-    """Compile (or load from numba's cache) the kernel (and the ``size`` objective's loop) now;
+    """Compile (or load from numba's cache) the kernel (and the ``size`` objective's loop, and
+    the compiled construction of the linkage's points) now;
     seconds it took, 0 without numba.
 
     Not needed for correctness: the first kernel call does it anyway.  Call it before
@@ -101,12 +102,16 @@ def warm_up(model: ModelConstants | None = None) -> float:
     import time
 
     from .model.design import published_designs
+    from .workers import compile_lock
 
     t0 = time.perf_counter()
-    evaluate_kernel(published_designs(), model or load_model())
-    standoff = compiled_standoff()     # and the size objective's loop
-    if standoff is not None:
-        standoff(np.zeros((1, 1, 1, 2)), *np.zeros((3, 1, 1, 2)))
+    model = model or load_model()
+    with compile_lock("sampled-kernels"):   # processes that start together compile them once
+        evaluate_kernel(published_designs(), model)
+        standoff = compiled_standoff()     # and the size objective's loop
+        if standoff is not None:
+            standoff(np.zeros((1, 1, 1, 2)), *np.zeros((3, 1, 1, 2)))
+            linkage_points(published_designs(), sweep_poses(model)[:1], model)
     return time.perf_counter() - t0
 
 
@@ -118,6 +123,31 @@ def compiled_standoff():
     from .kernel.numba_standoff import worst_standoff
 
     return worst_standoff
+
+
+def linkage_points(designs, poses, model: ModelConstants, lengths=None) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Every point of the linkage at ``poses`` (P, 2) [rad] for designs (N, 9): name → (N, P, 2)
+    mm, and whether each pose closes (N, P).  ``lengths``: optional per-design phalanx lengths
+    (Lp, Lm), each (N,).  The compiled construction (:mod:`uhex.kernel.numba_linkage`, the numpy
+    path's values) where the numba backend is in force, else
+    :func:`uhex.model.linkage.construct` without derivatives."""
+    designs = np.atleast_2d(np.asarray(designs, dtype=float))
+    poses = np.atleast_2d(np.asarray(poses, dtype=float))
+    one_geometry = all(np.ndim(v) == 0 for v in (*model.K, *model.O, *model.H, model.AH, model.Lp, model.Lm))
+    if resolve_backend() != "numba" or not one_geometry:   # (calibration broadcasts geometries over designs)
+        from .model.linkage import construct
+
+        link = construct(designs, poses, model, lengths=lengths, derivatives=False)
+        return {k: v.value() for k, v in link.points.items()}, link.closed
+    from .kernel.numba_linkage import POINTS, pose_table, positions
+
+    n = len(designs)   # writable C arrays only (one compiled signature)
+    Lp, Lm = (np.full(n, model.Lp), np.full(n, model.Lm)) if lengths is None else \
+        (np.array(np.broadcast_to(np.asarray(x, dtype=float), (n,))) for x in lengths)
+    out, closed = np.empty((n, len(poses), len(POINTS), 2)), np.empty((n, len(poses)), bool)
+    positions(np.array(designs, order="C"), pose_table(poses), Lp, Lm, np.array([model.K, model.O, model.H], float),
+              np.array(model.sigma, float), float(model.AH), out, closed)
+    return {name: out[:, :, j, :] for j, name in enumerate(POINTS)}, closed
 
 
 def evaluate_kernel(designs, model: ModelConstants) -> Evaluation:

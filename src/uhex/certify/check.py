@@ -185,20 +185,27 @@ def certify(designs, model: ModelConstants | None = None, options: Options = Opt
 def warm_up(model: ModelConstants | None = None) -> float:
     """Compile (or load from numba's cache) the certified check's kernels now; seconds it took.
 
-    As :func:`uhex.backend.warm_up` for the sampled kernel: call it before timing a certified
-    run (the kernels' types do not depend on the options, so one call compiles them all);
-    0 unless the numba backend is in force (the numpy path compiles nothing).
+    As :func:`uhex.backend.warm_up` for the sampled kernel, which it warms too: call it before
+    timing a certified run (the kernels' types do not depend on the options, so one call
+    compiles them all); 0 unless the numba backend is in force (the numpy path compiles nothing).
+    The certified kernels come first, on the numpy path's sampled check: so a process that
+    compiles them does not wait for the sampled kernel, which another may be compiling meanwhile.
     """
     import time
 
+    from .. import backend
     from ..model.design import published_designs
+    from ..model.evaluation import evaluate_numpy
     from ..workers import compile_lock
 
     if resolve_backend() != "numba":
         return 0.0
     t0 = time.perf_counter()
+    model = model or load_model()
+    designs = published_designs()
     with compile_lock("certified-kernels"):   # processes that start together compile them once
-        certify(published_designs(), model, Options(mu_min_deg=1.0, ratio_on="direction"))
+        certify(designs, model, Options(mu_min_deg=1.0, ratio_on="direction"), sampled=evaluate_numpy(designs, model))
+    backend.warm_up(model)
     return time.perf_counter() - t0
 
 

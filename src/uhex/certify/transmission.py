@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..backend import linkage_points
 from ..model.constants import ModelConstants, load_model
-from ..model.linkage import construct
 from ..model.sweep import sweep_poses
 from .bounds import minimum_over_motion
 
@@ -35,8 +35,7 @@ def transmission_angles(designs, poses, model: ModelConstants, lengths=None) -> 
     ``lengths``: optional per-design phalanx lengths (Lp, Lm), each (N,), as for
     :func:`uhex.model.linkage.construct`.
     """
-    link = construct(np.atleast_2d(designs), poses, model, lengths=lengths, derivatives=False)
-    p = {k: v.value() for k, v in link.points.items()}
+    p, closed = linkage_points(designs, poses, model, lengths)
     poses = np.atleast_2d(poses)
     phi1, phi2 = -poses[:, 0], -(poses[:, 0] + poses[:, 1])
     n1 = np.stack([-np.sin(phi1), np.cos(phi1)], axis=-1)
@@ -48,7 +47,6 @@ def transmission_angles(designs, poses, model: ModelConstants, lengths=None) -> 
 
     mu = {"B": between(p["B"] - p["K"], n1), "J": between(p["J"] - p["D"], n2),
           "G": between(p["G"] - p["H"], p["G"] - p["F"]), "A": between(p["A"] - p["O"], p["A"] - p["H"])}
-    closed = link.closed
     return {k: np.where(closed, v, 0.0) for k, v in mu.items()}
 
 

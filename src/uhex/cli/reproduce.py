@@ -12,7 +12,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..study.reproduce import StudyProgress
+from ..study.progress import StudyProgress
 from ..validate import whole_number
 from .common import add_model_option, model_from_args
 from .progress import ProgressDisplay

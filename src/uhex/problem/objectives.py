@@ -3,8 +3,9 @@
 Each :class:`Objective` has a name, a direction (``max`` or ``min``), a unit, its
 definition in words (``docs/pareto.md`` prints them) and a vectorised function of a
 :class:`Sweep` — the designs' :class:`~uhex.model.Evaluation` from :func:`uhex.evaluate`
-plus, only for objectives that need the joints' positions, the numpy construction
-:func:`uhex.model.linkage.construct` over the same sweep.
+plus, only for objectives that need the joints' positions, the construction of the linkage
+over the same sweep (:func:`uhex.backend.linkage_points`: compiled, or the numpy
+:func:`uhex.model.linkage.construct`).
 
 * ``magnitude`` — |τ| = √(τ_MCP² + τ_PIP²) at the closed pose (N·mm per N; maximise).
 * ``stroke`` — max − min of l_OA over the sweep (mm; minimise).
@@ -25,12 +26,11 @@ from typing import Callable
 
 import numpy as np
 
-from ..backend import compiled_standoff, evaluate
+from ..backend import compiled_standoff, evaluate, linkage_points
 from ..errors import UhexError
 from ..model.clearance import _point_segment_distance
 from ..model.constants import ModelConstants
 from ..model.evaluation import Evaluation
-from ..model.linkage import construct
 from ..model.sweep import sweep_poses
 from ..validate import is_real, parse_toml, read_toml
 
@@ -183,9 +183,8 @@ def sweep_of(designs, model: ModelConstants, settings: ObjectiveSettings, *, joi
         evaluate(designs, model) if backend is None else evaluate(designs, model, backend=backend)
     pts = finger = None
     if joints:
-        link = construct(designs, sweep_poses(model), model, derivatives=False)  # positions only
-        closed = link.closed[..., None]
-        value = {k: np.where(closed, v.value(), np.nan) for k, v in link.points.items()}
+        points, closed = linkage_points(designs, sweep_poses(model), model)
+        value = {k: np.where(closed[..., None], v, np.nan) for k, v in points.items()}
         pts = {k: value[k] for k in LINKAGE_JOINTS}
         finger = {k: value[k] for k in ("M", "P", "T")}
     return Sweep(designs, ev, pts, finger, settings)

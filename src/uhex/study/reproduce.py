@@ -31,12 +31,19 @@ from ..errors import UhexError
 from ..model import ModelConstants, load_model, model_to_toml
 from ..optimisers.result import RunResult
 from ..validate import whole_number
-from .cluster import POLL_S, ClusterState, DaskWatch, PoolWatch
+from .checkpoints import checkpoint_for, drop_checkpoint, drop_checkpoint_folder
+from .cluster import POLL_S, DaskWatch, PoolWatch
 from .definitions import PlannedRun, Study
 from .lock import StoreLock
+from .progress import StudyProgress
 from .sections import run_unit, units
 from .store import DEFAULT_DB_NAME, DuplicateRunError, ResultStore, machine_description, software_versions
 from .tasks import Job, dask_client, run_on
+
+#: A brute-force grid of at most this many designs is one task of the study's pool (on one
+#: worker, beside the other runs: 360,000 designs take a few seconds); a larger one runs
+#: afterwards on every worker.
+POOL_GRID_MAX = 2_000_000
 
 #: ``runner(algorithm, space, model, seed, *, pop_size, n_gen, progress, **params) -> RunResult``
 Runner = Callable[..., RunResult]
@@ -54,22 +61,15 @@ def model_hash(model: ModelConstants) -> str:
     return model_fingerprint(model)
 
 
-def checkpoint_path(checkpoint_dir: Path, study: str, run: PlannedRun) -> Path:
-    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in f"{study}__{run.experiment}__{run.group}")
-    return checkpoint_dir / f"{safe}__{run.repetition}.ckpt"
-
-
 def execute(run: PlannedRun, model: ModelConstants, runner: Runner | None = None, *, progress=None,
             workers: int = 1, checkpoint: Path | None = None) -> RunResult:
     """One planned run with the optimiser runner, under its experiment's formulation."""
     runner = runner or default_runner()
     settings = {**run.settings, "formulation": run.formulation}
     if run.algorithm == "bruteforce":
-        kwargs = dict(settings)
-        kwargs["workers"] = max(1, int(workers))
-        if checkpoint is not None:
-            kwargs["checkpoint"] = str(checkpoint)
-        return runner("bruteforce", run.space, model, run.seed, progress=progress, **kwargs)
+        resume = {} if checkpoint is None else {"checkpoint": str(checkpoint)}
+        return runner("bruteforce", run.space, model, run.seed, progress=progress, workers=max(1, int(workers)),
+                      **resume, **settings)
     pop_size = settings.pop("pop_size")
     n_gen = settings.pop("n_gen")
     return runner(run.algorithm, run.space, model, run.seed, pop_size=pop_size, n_gen=n_gen, progress=progress,
@@ -92,13 +92,13 @@ def _warm_up(model: ModelConstants, formulation: str | None = None) -> None:
 
 
 def _warm_up_certified(model: ModelConstants) -> None:
-    """The certified check's kernels, once per process; processes that start together compile
-    them once (:func:`uhex.workers.compile_lock`), the others load them."""
+    """The certified check's kernels (and the sampled one), once per process; processes that start
+    together compile them once (:func:`uhex.workers.compile_lock`), the others load them."""
     if "certified" not in _warm:
         from ..certify import warm_up
 
         warm_up(model)
-        _warm.add("certified")
+        _warm.update(("certified", "sampled"))
 
 
 @functools.lru_cache(maxsize=None)
@@ -109,34 +109,10 @@ def _is_certified(formulation: str) -> bool:
     return load_formulation(formulation).certified
 
 
-def _execute_in_worker(run: PlannedRun, model: ModelConstants) -> dict:
-    """Process-pool entry point (the default runner)."""
+def _execute_in_worker(run: PlannedRun, model: ModelConstants, checkpoint: Path | None = None) -> dict:
+    """Process-pool (or Dask) entry point (the default runner; brute force in this process)."""
     _warm_up(model, run.formulation)
-    return execute(run, model).to_dict()
-
-
-class StudyProgress:
-    """What :func:`reproduce` tells while it works.  This base tells nothing; the CLI draws it
-    (``uhex.cli.progress``)."""
-
-    def message(self, text: str) -> None:
-        """A line of news (what runs, what is stored)."""
-
-    def experiment(self, key: str, title: str, total: int, done: int) -> None:
-        """An experiment with ``total`` planned runs, ``done`` of them stored."""
-
-    def run_started(self, run: PlannedRun):
-        """A run starts in this process; returns the optimiser's ``progress(done, total, best=None)`` or None."""
-        return None
-
-    def run_finished(self, run: PlannedRun) -> None:
-        """A run is stored (or ended, in this process)."""
-
-    def advance(self, key: str) -> None:
-        """One unit of work of the experiment or section ``key`` is done."""
-
-    def cluster(self, state: ClusterState) -> None:
-        """What the workers do now (``--workers N`` or ``--dask``; every :data:`~.cluster.POLL_S` seconds)."""
+    return execute(run, model, checkpoint=checkpoint).to_dict()
 
 
 @dataclass
@@ -263,7 +239,7 @@ def reproduce(study: Study, *, out_dir: str | Path = "uhex-results", db: str | P
         units_before, unit_jobs = _section_jobs(session)
         if dask is not None and (todo or unit_jobs):
             _run_dask(session, todo, unit_jobs)
-        elif workers > 1 and len([r for r in todo if r.algorithm != "bruteforce"]) + len(unit_jobs) > 1:
+        elif workers > 1 and len([r for r in todo if _in_pool(r)]) + len(unit_jobs) > 1:
             _run_pool(session, todo, unit_jobs)
         else:
             _run_serial(session, todo)
@@ -280,33 +256,31 @@ def reproduce(study: Study, *, out_dir: str | Path = "uhex-results", db: str | P
 
 def _run_serial(s: _Session, todo: list[PlannedRun]) -> None:
     """The runs in ``todo``, in order, in this process (brute force with ``s.workers`` processes)."""
-    ck_dir = s.out_dir / "checkpoints"
     for exp in s.study.experiments:
         pending = [r for r in todo if r.experiment == exp.key]
         if not pending:
             continue
         s.progress.message(f"  {exp.key}: {len(pending)} runs to run")
         for run in pending:
-            ck = None
-            if run.algorithm == "bruteforce":
-                ck_dir.mkdir(exist_ok=True)
-                ck = checkpoint_path(ck_dir, s.study.name, run)
+            ck = checkpoint_for(s.out_dir, s.study.name, run)
             if s.runner is None:
                 _warm_up(s.model, run.formulation)
             callback = s.progress.run_started(run)
-            result = execute(run, s.model, s.runner, progress=callback, workers=s.workers, checkpoint=ck)
-            s.keep(run, result)
-            if ck is not None:
-                for p in (ck, ck.with_name(ck.name + ".lock")):
-                    p.unlink(missing_ok=True)
-                _remove_if_empty(ck_dir)
+            s.keep(run, execute(run, s.model, s.runner, progress=callback, workers=s.workers, checkpoint=ck))
+            drop_checkpoint(ck)
         s.progress.message(f"  {exp.key}: done")
+    drop_checkpoint_folder(s.out_dir)
 
 
-def _run_job(s: _Session, run: PlannedRun) -> Job:
-    """An experiment's run as a job for the executor, stored as :meth:`_Session.keep` stores it."""
-    return Job(_execute_in_worker, (run, s.model), lambda result: s.keep(run, RunResult.from_dict(result)),
-               run.experiment)
+def _run_job(s: _Session, run: PlannedRun, checkpoint: bool = False) -> Job:
+    """An experiment's run as a job for the executor, stored as :meth:`_Session.keep` stores it;
+    ``checkpoint``: a brute-force run keeps its checkpoint (a worker on this machine)."""
+    ck = checkpoint_for(s.out_dir, s.study.name, run) if checkpoint else None
+
+    def keep(result: dict) -> None:
+        s.keep(run, RunResult.from_dict(result))
+        drop_checkpoint(ck)
+    return Job(_execute_in_worker, (run, s.model, ck), keep, run.experiment)
 
 
 def _run_unit_in_worker(section, unit, model) -> dict:
@@ -347,30 +321,35 @@ def _run_here(s: _Session, jobs: list[Job]) -> None:
             job.keep(job.fn(*job.args))
 
 
-def _remove_if_empty(folder: Path) -> None:
-    try:
-        folder.rmdir()
-    except OSError:
-        pass  # not empty: another run's checkpoint is still in it
+def _in_pool(run: PlannedRun) -> bool:
+    """Whether a run is a task of the study's pool: not a brute-force grid of over POOL_GRID_MAX designs."""
+    from ..optimisers.grid import grid_size
+
+    if run.algorithm != "bruteforce":
+        return True
+    return grid_size(run.space, **{k: v for k, v in run.settings.items() if k == "step"}) <= POOL_GRID_MAX
 
 
 def _run_pool(s: _Session, todo: list[PlannedRun], unit_jobs: list[Job]) -> None:
-    """EC runs, the paper formulation's first (they keep the other workers busy while one compiles
-    the certified kernels), then the study sections' units, in a process pool of spawned workers
-    (each with the default runner, its kernels on its share of the cores); brute force runs
-    afterwards in this process, with ``s.workers`` processes of its own."""
-    ec = sorted((r for r in todo if r.algorithm != "bruteforce"), key=lambda r: _is_certified(r.formulation))
-    bf = [r for r in todo if r.algorithm == "bruteforce"]
-    s.progress.message(f"  {len(ec)} evolutionary runs and {len(unit_jobs)} section runs on {s.workers} worker processes")
+    """The runs, the paper formulation's first (they keep the other workers busy while one compiles
+    the certified kernels), then the sections' units, in a pool of spawned workers (the default
+    runner, the kernels on each one's share of the cores); brute force over a grid of over
+    POOL_GRID_MAX designs runs afterwards here, with ``s.workers`` processes of its own."""
+    pooled = sorted((r for r in todo if _in_pool(r)), key=lambda r: _is_certified(r.formulation))
+    after = [r for r in todo if not _in_pool(r)]
+    s.progress.message(f"  {len(pooled)} experiment runs and {len(unit_jobs)} section runs on {s.workers} worker "
+                       "processes")
     pool = study_pool(s.workers)
-    if any(_is_certified(r.formulation) for r in ec) or any(_is_certified(j.args[1].definition["formulation"])
-                                                            for j in unit_jobs):
+    if any(_is_certified(r.formulation) for r in pooled) or any(_is_certified(j.args[1].definition["formulation"])
+                                                                for j in unit_jobs):
         # First in the queue: one worker compiles the certified kernels while the others run the
         # paper's runs; the others load them when their first certified run comes.
         pool.submit(_warm_up_certified, s.model)
-    run_on(pool, [_run_job(s, r) for r in ec] + unit_jobs, PoolWatch(s.workers), s.progress.cluster, POLL_S)
-    if bf:
-        _run_serial(s, bf)
+    run_on(pool, [_run_job(s, r, checkpoint=True) for r in pooled] + unit_jobs, PoolWatch(s.workers),
+           s.progress.cluster, POLL_S)
+    drop_checkpoint_folder(s.out_dir)
+    if after:
+        _run_serial(s, after)
 
 
 def study_pool(workers: int):
