@@ -379,6 +379,37 @@ def test_the_compiled_bisection_is_the_loop_of_rounds_field_by_field(monkeypatch
     assert reversals.any() or options.ratio_on == "direction"  # the dead-point designs, on the model's finger
 
 
+def test_the_compiled_bisection_is_the_same_on_one_thread_and_on_several(monkeypatch):
+    """The compiled bisection gives each thread slices of the designs: the result is field by
+    field that of one thread, and the threads are used."""
+    numba = pytest.importorskip("numba")
+    from uhex import backend
+    from uhex.certify import numba_bisection
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs 2 threads")
+    monkeypatch.setenv("UHEX_BACKEND", "numba")
+    pools = []
+    pool_of = numba_bisection._thread_pool
+    monkeypatch.setattr(numba_bisection, "_thread_pool", lambda n: pools.append(n) or pool_of(n))
+    designs = np.vstack([_sampled_feasible(90, 8), published_designs(), DEAD_POINT_DESIGNS])
+    options = load_formulation("certified").options()
+    before = backend.get_threads()
+    try:
+        results = []
+        for n in (1, numba.config.NUMBA_NUM_THREADS):
+            backend.set_threads(n)
+            results.append(certify(designs, MODEL, options))
+    finally:
+        backend.set_threads(before)
+    assert pools and set(pools) == {numba.config.NUMBA_NUM_THREADS}
+    one, several = results
+    assert one.certified.any() and (one.sampled_feasible & ~one.certified).any()
+    for k, v in vars(one).items():
+        got = getattr(several, k)
+        assert (np.array_equal(got, v, equal_nan=True) if v.dtype != object else (got == v).all()), k
+
+
 @pytest.mark.parametrize("mode", ["grid", "path"])
 @pytest.mark.parametrize("exact_failures", [True, False])
 def test_designs_failing_the_transmission_at_a_corner_are_not_enclosed(monkeypatch, mode, exact_failures):

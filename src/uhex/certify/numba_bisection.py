@@ -3,7 +3,7 @@
 The numpy loop runs every design's rounds together and pays Python's overhead at every round
 (357 rounds in a certified GA run) and the compiled cell kernel's thread start-up on ever
 smaller batches.  A design's rounds depend on no other design, so here each design runs its
-own rounds to the end on one thread (``prange`` over designs), with the same rounds as the
+own rounds to the end on one thread (slices of the designs on Python threads), with the same rounds as the
 numpy loop: the same cells in the same order, the same cell kernel
 (:mod:`.numba_lanes`, a round's cells in batches of its lanes), the same sums in the same order.  The result is
 therefore the numpy loop's field by field, whatever the number of threads (the tests hold it
@@ -11,8 +11,11 @@ to that).
 """
 from __future__ import annotations
 
+import functools
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..model.constants import ModelConstants
 from .numba_enclosure import OPTS, STATUS, _seed_partials, constants_of_rows, judged, model_vector, window_limits
@@ -203,15 +206,37 @@ def _first(columns, flags, want):
     return -1
 
 
-@njit(parallel=True, **OPTS)
+@njit(**OPTS)
 def _bisect_all(designs, consts, lps, todo, start, poses, mv, dseed, limits, threshold, torque, actuator, columns,
                 grid, m_max, p_max, min_cell, max_cells, per_round, reversal, tape, n_slots, outs, kind, used, measure,
                 cell, pose, col):
-    for t in prange(len(todo)):
+    """The designs ``todo`` one after another (:func:`bisect` gives each thread its own share)."""
+    for t in range(len(todo)):
         d = todo[t]
         kind[t], used[t], measure[t] = _design(
             designs[d], consts[d], lps[d], start, poses, mv, dseed, limits, threshold, torque, actuator, columns, grid,
             m_max, p_max, min_cell, max_cells, per_round, reversal, tape, n_slots, outs, cell[t], pose[t], col[t])
+
+
+def _on_threads(share, m: int) -> None:
+    """``share(lo, hi)`` over [0, m) in slices on numba's thread count of Python threads (the
+    compiled loop releases the GIL), four slices a thread, each taken when a thread is free: a
+    design's outcome depends on no other's, so it is the same whichever thread runs it.  (A
+    ``prange`` over the designs does the same, but its parallel wrapper adds about 7 s to the
+    first compile of the certified kernels.)"""
+    import numba
+
+    threads = min(numba.get_num_threads(), m)
+    if threads <= 1:
+        share(0, m)
+        return
+    size = -(-m // (4 * threads))
+    list(_thread_pool(threads).map(lambda lo: share(lo, min(m, lo + size)), range(0, m, size)))
+
+
+@functools.lru_cache(maxsize=8)
+def _thread_pool(threads: int) -> ThreadPoolExecutor:
+    return ThreadPoolExecutor(threads, thread_name_prefix="uhex-bisect")
 
 
 def bisect(designs, Lp, model: ModelConstants, options, todo, start, min_cell_deg: float, max_cells: int,
@@ -233,10 +258,15 @@ def bisect(designs, Lp, model: ModelConstants, options, todo, start, min_cell_de
     m_max, p_max = model.closed_pose_deg
     tape = construction(bool(torque), bool(actuator))
     start, dseed = np.ascontiguousarray(start, dtype=float), _seed_partials(model)
-    _bisect_all(designs, constants_of_rows(designs, model, todo), Lp, todo, start, pose_table(start, dseed),
-                model_vector(model), dseed, window_limits(model),
-                float(threshold), torque, actuator, np.asarray(columns, dtype=np.int64), model.sweep_mode == "grid",
-                float(m_max), float(p_max), float(min_cell_deg), int(max_cells), int(per_round), bool(reversal),
-                tape.rows, tape.n_slots, tape.outputs, kind, used, measure, cell, pose, col)
+    shared = (designs, constants_of_rows(designs, model, todo), Lp)
+    settings = (start, pose_table(start, dseed), model_vector(model), dseed, window_limits(model), float(threshold),
+                torque, actuator, np.asarray(columns, dtype=np.int64), model.sweep_mode == "grid", float(m_max),
+                float(p_max), float(min_cell_deg), int(max_cells), int(per_round), bool(reversal), tape.rows,
+                tape.n_slots, tape.outputs)
+
+    def share(lo: int, hi: int) -> None:
+        _bisect_all(*shared, todo[lo:hi], *settings, kind[lo:hi], used[lo:hi], measure[lo:hi], cell[lo:hi],
+                    pose[lo:hi], col[lo:hi])
+    _on_threads(share, m)
     name = np.array([""] + list(STATUS), dtype=object)
     return kind, used, measure, cell, pose, name[col[:, 0] + 1], name[col[:, 1] + 1]

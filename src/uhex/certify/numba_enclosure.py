@@ -3,7 +3,7 @@
 Long because it repeats, scalar by scalar, the Taylor-dual arithmetic of :mod:`.taylor` (the
 same operations, the same rounding allowances, in the same order), so that a cell costs
 microseconds instead of the numpy path's ~150 µs.  Each cell's results are written to its own
-rows of a preallocated output (``prange`` over batches of cells), so the result does not
+rows of a preallocated output (:mod:`.numba_lanes`: ``prange`` over batches of cells), so the result does not
 depend on the number of threads.  The tests hold it to the numpy path.
 
 The construction itself runs on batches of cells in :mod:`.numba_lanes` (these operations, one
@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..model.constants import ModelConstants
 from .taylor import N_COEF, POWERS, TINY, W, TaylorDual
@@ -334,9 +334,9 @@ def _constants(x, AH, s4):
             _pair(mul(cAH, cAH)))
 
 
-@njit(parallel=True, **OPTS)
+@njit(**OPTS)
 def _constants_of(designs, mv, out):
-    for i in prange(designs.shape[0]):
+    for i in range(designs.shape[0]):   # (a few hundred operations a design: not worth a parallel loop's compile)
         cs = _constants(designs[i], mv[6], mv[10])
         for j in range(len(CONSTANTS)):
             out[i, j, 0], out[i, j, 1] = cs[j][0], cs[j][1]
