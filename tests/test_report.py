@@ -133,6 +133,18 @@ def test_report_files_exist(report):
         assert gif.format == "GIF" and gif.n_frames == 20
 
 
+def test_the_animation_drawn_in_a_second_process_gives_the_same_files(report, tmp_path):
+    """``second_process=True`` (the study with workers) draws the animation in a spawned process
+    while this one draws the rest: the same figures byte for byte, and the same report."""
+    d, written = report
+    with ResultStore(d / "results.sqlite") as store:
+        again = build_report(store, "tiny", tmp_path, second_process=True)
+    assert again.keys() == written.keys() and "figure:closing" in again
+    for key in (k for k in written if k.startswith("figure:")):
+        assert again[key].read_bytes() == written[key].read_bytes(), key
+    assert again["markdown"].read_text().replace(str(tmp_path), str(d)) == written["markdown"].read_text()
+
+
 def _measured_columns(header) -> list[tuple[int, str, str]]:
     """(column, measure, formulation) of each measured column: 'optimality (N·mm), published' then
     'measured, paper', 'measured, certified' (the preliminary table: 'optimality (N·mm), measured')."""

@@ -14,6 +14,7 @@
 """
 from __future__ import annotations
 
+from concurrent.futures import Future
 from pathlib import Path
 
 import numpy as np
@@ -256,10 +257,13 @@ def _drawing_title(d: ReportData, label: str, run, key: str) -> str:
             + ", ".join(lengths[:5]) + ",\n" + ", ".join(lengths[5:]) + " (mm)")
 
 
-def report_figures(d: ReportData, fig_dir: Path) -> dict[str, tuple[str, Path]]:
+def report_figures(d: ReportData, fig_dir: Path, submit=None) -> dict[str, tuple[str, Path]]:
     """Every figure of the report: key → (title, path).  The drawn designs are the best of
-    :attr:`ReportData.drawn` (the certified formulation where the study has it)."""
+    :attr:`ReportData.drawn` (the certified formulation where the study has it).
+    ``submit(fn, *args)`` → a Future: where the best design's animation, the costliest figure, is
+    made (default: here, first); the others are drawn meanwhile."""
     text = published.TEXT["figures"]
+    drawings = _drawings(d, fig_dir, text, submit or _now)
     out = {}
     papers, exps = {}, []
     for v in d.views:
@@ -277,20 +281,7 @@ def report_figures(d: ReportData, fig_dir: Path) -> dict[str, tuple[str, Path]]:
                 for g in e.groups if g.algorithm != "bruteforce"], papers.get(e.key)) for e in exps]
     if series and any(h for _, gs, _ in series for *_, h in gs):
         out["convergence"] = (text["convergence"], convergence_curves(series, fig_dir / "convergence.png"))
-    designs, view = [], d.drawn
-    f = view.formulation
-    if "bruteforce" in view.best:
-        r = view.best["bruteforce"]
-        designs.append((_drawing_title(d, f"brute force ({f})", r, best_label("Brute force", f)), _vector(r)))
-    if "evolutionary" in view.best:
-        r = view.best["evolutionary"]
-        designs.append((_drawing_title(d, f"evolutionary ({r.group}, {len(r.result.variables)} DVs, {f})", r,
-                                       best_label("Evolutionary (exp. 2)", f)), _vector(r)))
-    if designs:
-        out["designs"] = (text["designs"], design_drawings(designs, d.model, fig_dir / "designs.png"))
-        top = view.best.get("evolutionary") or view.best.get("bruteforce")
-        out["closing"] = (text["closing"].format(group=f"{top.group}, {f}"),
-                          closing_gif(_vector(top), d.model, fig_dir / "closing.gif"))
+    out.update(drawings)
     for sd in d.sections:
         if sd.section.kind == "pareto" and sd.data is not None:
             from .pareto import figure
@@ -301,7 +292,33 @@ def report_figures(d: ReportData, fig_dir: Path) -> dict[str, tuple[str, Path]]:
             out[f"{sd.section.key}_hypervolume"] = (text["pareto_hypervolume"].format(title=sd.section.title), hv)
         elif sd.section.kind == "fingers" and sd.data is not None:
             out.update(_finger_figures(d, sd, fig_dir, text))
-    return out
+    return {k: (title, path.result() if isinstance(path, Future) else path) for k, (title, path) in out.items()}
+
+
+def _drawings(d: ReportData, fig_dir: Path, text: dict, submit) -> dict[str, tuple]:
+    """The best designs drawn side by side, and the best one's animation as submitted."""
+    designs, view = [], d.drawn
+    f = view.formulation
+    if "bruteforce" in view.best:
+        r = view.best["bruteforce"]
+        designs.append((_drawing_title(d, f"brute force ({f})", r, best_label("Brute force", f)), _vector(r)))
+    if "evolutionary" in view.best:
+        r = view.best["evolutionary"]
+        designs.append((_drawing_title(d, f"evolutionary ({r.group}, {len(r.result.variables)} DVs, {f})", r,
+                                       best_label("Evolutionary (exp. 2)", f)), _vector(r)))
+    if not designs:
+        return {}
+    top = view.best.get("evolutionary") or view.best.get("bruteforce")
+    closing = submit(closing_gif, _vector(top), d.model, fig_dir / "closing.gif")
+    return {"designs": (text["designs"], design_drawings(designs, d.model, fig_dir / "designs.png")),
+            "closing": (text["closing"].format(group=f"{top.group}, {f}"), closing)}
+
+
+def _now(fn, *args) -> Future:
+    """``fn(*args)`` here and now, as a done Future."""
+    done = Future()
+    done.set_result(fn(*args))
+    return done
 
 
 def _finger_figures(d: ReportData, sd, fig_dir: Path, text: dict) -> dict[str, tuple[str, Path]]:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import html
 import re
+from contextlib import contextmanager
 from pathlib import Path
 
 from jinja2 import Environment, PackageLoader, StrictUndefined
@@ -24,16 +25,21 @@ from .reportdata import report_data
 _MIME = {".png": "image/png", ".gif": "image/gif", ".svg": "image/svg+xml"}
 
 
-def build_report(store, study: str, out_dir: str | Path, *, with_figures: bool = True) -> dict[str, Path]:
+def build_report(store, study: str, out_dir: str | Path, *, with_figures: bool = True,
+                 second_process: bool = False) -> dict[str, Path]:
     """Write report.md, report.html, runs.csv and figures/ into ``out_dir``; returns their paths.
 
     ``with_figures=False`` leaves the figures out (a quick look at the numbers).
+    ``second_process``: the best design's animation is made in a second process (started first,
+    so that it imports matplotlib while the report's data are computed) while this one draws the
+    other figures: the same files, sooner where a second core is free.
     """
     out_dir = Path(out_dir)
     fig_dir = out_dir / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
-    data = report_data(store, study)
-    drawn = figures.report_figures(data, fig_dir) if with_figures else {}
+    with _drawing_process(with_figures and second_process) as submit:
+        data = report_data(store, study)
+        drawn = figures.report_figures(data, fig_dir, submit) if with_figures else {}
     blocks = layout(data, {k: (title, p.relative_to(out_dir).as_posix()) for k, (title, p) in drawn.items()},
                     out_dir, with_figures)
     written: dict[str, Path] = {f"figure:{k}": p for k, (_, p) in drawn.items()}
@@ -47,6 +53,28 @@ def build_report(store, study: str, out_dir: str | Path, *, with_figures: bool =
     store.export_csv(csv_path, study)
     written["csv"] = csv_path
     return written
+
+
+@contextmanager
+def _drawing_process(wanted: bool):
+    """``submit(fn, *args)`` of a spawned process that has imported the figures (None: not ``wanted``)."""
+    if not wanted:
+        yield None
+        return
+    from ..workers import process_pool
+
+    pool = process_pool(1, initializer=_import_figures)
+    try:
+        yield pool.submit
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _import_figures() -> None:
+    """The drawing process's start: the figures' module and matplotlib imported."""
+    import importlib
+
+    importlib.import_module(figures.__name__)
 
 
 # --- rendering ------------------------------------------------------------------------------

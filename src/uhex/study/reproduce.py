@@ -249,7 +249,7 @@ def reproduce(study: Study, *, out_dir: str | Path = "uhex-results", db: str | P
             from .report import build_report
 
             progress.message("uhex reproduce: writing the report")
-            outcome.report = build_report(store, study.name, out_dir)
+            outcome.report = build_report(store, study.name, out_dir, second_process=workers > 1)
     outcome.wall_time_s = time.perf_counter() - t0
     return outcome
 
