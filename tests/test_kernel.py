@@ -162,9 +162,11 @@ def test_compiled_linkage_points_are_the_numpy_constructions(model, designs, len
             assert np.array_equal(points[name], ref, equal_nan=True), name
     empty, none_closed = backend.linkage_points(np.empty((0, 9)), poses, model)
     assert none_closed.shape == (0, len(poses)) and empty["A"].shape == (0, len(poses), 2)
+    first = per_design and tuple(x[:50] for x in per_design)
+    asked, _ = backend.linkage_points(designs[:50], poses, model, first, backend="numpy")   # the reference, asked for
+    assert all(np.array_equal(asked[k], v.value()[:50], equal_nan=True) for k, v in link.points.items())
     monkeypatch.setenv(backend.ENV_VAR, "numpy")   # the numpy path of the same entry point: construct's own
-    ref_points, ref_closed = backend.linkage_points(designs[:50], poses, model, per_design and
-                                                    tuple(x[:50] for x in per_design))
+    ref_points, ref_closed = backend.linkage_points(designs[:50], poses, model, first)
     assert np.array_equal(ref_closed, link.closed[:50])
     assert all(np.array_equal(ref_points[k], v.value()[:50], equal_nan=True) for k, v in link.points.items())
 

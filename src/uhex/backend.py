@@ -125,16 +125,17 @@ def compiled_standoff():
     return worst_standoff
 
 
-def linkage_points(designs, poses, model: ModelConstants, lengths=None) -> tuple[dict[str, np.ndarray], np.ndarray]:
+def linkage_points(designs, poses, model: ModelConstants, lengths=None, *,
+                   backend: str = "auto") -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Every point of the linkage at ``poses`` (P, 2) [rad] for designs (N, 9): name → (N, P, 2)
     mm, and whether each pose closes (N, P).  ``lengths``: optional per-design phalanx lengths
     (Lp, Lm), each (N,).  The compiled construction (:mod:`uhex.kernel.numba_linkage`, the numpy
-    path's values) where the numba backend is in force, else
+    path's values) where ``backend`` resolves to numba, else
     :func:`uhex.model.linkage.construct` without derivatives."""
     designs = np.atleast_2d(np.asarray(designs, dtype=float))
     poses = np.atleast_2d(np.asarray(poses, dtype=float))
     one_geometry = all(np.ndim(v) == 0 for v in (*model.K, *model.O, *model.H, model.AH, model.Lp, model.Lm))
-    if resolve_backend() != "numba" or not one_geometry:   # (calibration broadcasts geometries over designs)
+    if resolve_backend(backend) != "numba" or not one_geometry:   # (calibration: geometries over designs)
         from .model.linkage import construct
 
         link = construct(designs, poses, model, lengths=lengths, derivatives=False)

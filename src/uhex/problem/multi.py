@@ -140,7 +140,7 @@ class MultiObjectiveProblem(Problem):
         cv, feasible = self._with_stroke_limit(np.asarray(cv, dtype=float), np.asarray(feasible, dtype=bool), ev)
         pending = np.asarray(pending, dtype=bool)
         values, _ = objective_values(designs, self.objectives, self.model, self.settings, evaluation=model_finger,
-                                     rows=feasible | pending if kept_only else None)
+                                     rows=feasible | pending if kept_only else None, **self._on_backend)
         if self.population is not None and "magnitude" in values:
             values = {**values, "magnitude": magnitude}
         return values, np.where(np.isnan(cv), np.inf, cv), feasible, pending

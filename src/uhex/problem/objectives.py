@@ -183,7 +183,7 @@ def sweep_of(designs, model: ModelConstants, settings: ObjectiveSettings, *, joi
         evaluate(designs, model) if backend is None else evaluate(designs, model, backend=backend)
     pts = finger = None
     if joints:
-        points, closed = linkage_points(designs, sweep_poses(model), model)
+        points, closed = linkage_points(designs, sweep_poses(model), model, backend=backend or "auto")
         value = {k: np.where(closed[..., None], v, np.nan) for k, v in points.items()}
         pts = {k: value[k] for k in LINKAGE_JOINTS}
         finger = {k: value[k] for k in ("M", "P", "T")}
@@ -202,8 +202,8 @@ def objective_values(designs, objectives, model: ModelConstants, settings: Objec
     jointed = [o for o in objectives if o.needs_joints]
     if jointed:
         rows = np.ones(len(s.designs), bool) if rows is None else np.asarray(rows, dtype=bool)
-        some = sweep_of(s.designs[rows], model, settings, joints=True, evaluation=s.evaluation.take(rows)) \
-            if rows.any() else None
+        some = sweep_of(s.designs[rows], model, settings, joints=True, backend=backend,
+                        evaluation=s.evaluation.take(rows)) if rows.any() else None
         for o in jointed:
             values[o.name] = np.full(len(s.designs), np.nan)
             if some is not None:
