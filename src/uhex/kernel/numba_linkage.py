@@ -42,12 +42,6 @@ def _root(x):
 
 
 @njit(**_OPTS)
-def _put(out, i, k, j, x, y):
-    out[i, k, j, 0] = x
-    out[i, k, j, 1] = y
-
-
-@njit(**_OPTS)
 def positions(designs, tab, Lp, Lm, fixed, sigma, AH, out, closed):
     """Fill ``out`` (N, P, 15, 2) with the points of :data:`POINTS` and ``closed`` (N, P) with
     whether the pose closes.  ``designs`` (N, 9) in the model's order (BC, CD, DE, EF, FG, GH,
@@ -100,19 +94,8 @@ def positions(designs, tab, Lp, Lm, fixed, sigma, AH, out, closed):
             Gx, Gy = (Hx + ux * a) + -uy * r3, (Hy + uy * a) + ux * r3
             q_A = math.atan2(Gy - Hy, Gx - Hx) - q_shift
             Ax, Ay = Hx + math.cos(q_A) * AH, Hy + math.sin(q_A) * AH
-            _put(out, i, k, 0, 0.0, 0.0)
-            _put(out, i, k, 1, Px, Py)
-            _put(out, i, k, 2, Kx, Ky)
-            _put(out, i, k, 3, Ox, Oy)
-            _put(out, i, k, 4, Hx, Hy)
-            _put(out, i, k, 5, Ix, Iy)
-            _put(out, i, k, 6, Cx, Cy)
-            _put(out, i, k, 7, Bx, By)
-            _put(out, i, k, 8, Dx, Dy)
-            _put(out, i, k, 9, Jx, Jy)
-            _put(out, i, k, 10, Ex, Ey)
-            _put(out, i, k, 11, Fx, Fy)
-            _put(out, i, k, 12, Gx, Gy)
-            _put(out, i, k, 13, Ax, Ay)
-            _put(out, i, k, 14, Px + c2p * lm, Py + s2p * lm)
+            points = ((0.0, 0.0), (Px, Py), (Kx, Ky), (Ox, Oy), (Hx, Hy), (Ix, Iy), (Cx, Cy), (Bx, By), (Dx, Dy),
+                      (Jx, Jy), (Ex, Ey), (Fx, Fy), (Gx, Gy), (Ax, Ay), (Px + c2p * lm, Py + s2p * lm))   # POINTS
+            for j in range(len(points)):
+                out[i, k, j, 0], out[i, k, j, 1] = points[j]
             closed[i, k] = deficit1 == 0.0 and deficit2 == 0.0 and deficit3 == 0.0
