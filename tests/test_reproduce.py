@@ -317,38 +317,17 @@ def test_the_certified_kernels_are_warmed_before_the_first_certified_run_and_onl
     assert events[:first_certified - 1] and set(events[:first_certified - 1]) == {"paper"}
 
 
-GRIDS_STUDY = """
-[study]
-name = "gridtest"
-seed = 5
-
-[defaults]
-pop_size = 12
-n_gen = 3
-
-[algorithms.bruteforce]
-step = 12.0
-
-[[experiments]]
-key = "e1"
-title = "six"
-space = "experiment1"
-analysis = "none"
-formulations = ["paper", "certified"]
-groups = [
-  { name = "BF", algorithm = "bruteforce", runs = 1, repeat = false },
-  { name = "GA", algorithm = "ga", runs = 2 },
-]
-"""
-
-
 def test_brute_force_runs_in_the_pool_give_the_in_order_runs(tmp_path):
     """With ``--workers 2`` the two small grids (paper and certified) are tasks of the pool, each
     with its checkpoint: the stored runs are those of the in-order path, and no checkpoint (nor
     its folder) is left behind."""
     import tomllib
 
-    study = study_from_dict(tomllib.loads(GRIDS_STUDY))
+    doc = tomllib.loads(WARM_STUDY)   # the same study with a 12-mm grid under each formulation
+    doc["study"]["name"] = "gridtest"
+    doc["algorithms"] = {"bruteforce": {"step": 12.0}}
+    doc["experiments"][0]["groups"].insert(0, {"name": "BF", "algorithm": "bruteforce", "runs": 1, "repeat": False})
+    study = study_from_dict(doc)
     assert sum(r.algorithm == "bruteforce" for r in study.plan()) == 2
     reproduce(study, out_dir=tmp_path / "pool", report=False, workers=2)
     reproduce(study, out_dir=tmp_path / "order", report=False)

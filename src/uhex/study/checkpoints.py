@@ -24,8 +24,10 @@ def checkpoint_for(out_dir: Path, study: str, run: PlannedRun) -> Path | None:
 
 
 def drop_checkpoint(ck: Path | None) -> None:
-    """A stored brute-force run's checkpoint removed."""
-    for p in (ck, ck.with_name(ck.name + ".lock")) if ck is not None else ():
+    """A stored brute-force run's checkpoint removed (None: not a brute-force run)."""
+    if ck is None:
+        return
+    for p in (ck, ck.with_name(ck.name + ".lock")):
         p.unlink(missing_ok=True)
 
 
